@@ -1,0 +1,158 @@
+"""Localization benchmark on the KITTI clip: map from even frames (ground-truth poses), localize
+the odd frames, at full resolution and about 320 px wide, beside an OpenCV ORB baseline (ORB +
+BFMatcher + solvePnPRansac(SQPnP) + solvePnPRefineLM) on the same frames in the same run.
+
+Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/localization.py [--data DIR]`` (one core).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+# this script is named like the package: run from bench/, it would shadow it
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+sys.path.insert(0, str(_HERE.parent))
+
+from localization.kitti import KittiSequence  # noqa: E402
+from localization.localizer import StereoLocalizer  # noqa: E402
+from localization.mapping import build_map_from_poses  # noqa: E402
+from localization.presets import kitti_params  # noqa: E402
+from localization.se3 import invert_transform, make_transform, pose_errors  # noqa: E402
+
+WIDTH_320 = 320
+
+
+def _resized(sequence: KittiSequence, frame: int, size: tuple[int, int]) -> tuple[np.ndarray, ...]:
+    left, right = sequence.image_pair(frame)
+    if size == (left.shape[1], left.shape[0]):
+        return left, right
+    return tuple(cv2.resize(image, size, interpolation=cv2.INTER_AREA) for image in (left, right))
+
+
+def run_sotnav(sequence, scale, images, depth_method):
+    stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
+    mapping, params = kitti_params(scale, depth_method)
+    keyframes = ((i, *images[i], sequence.pose(i)) for i in range(0, 51, 2))
+    prior_map = build_map_from_poses(keyframes, stereo, mapping)
+    localizer = StereoLocalizer(prior_map, params, stereo)
+    errors, rotations, times, depth_times = [], [], [], []
+    for frame in range(1, 51, 2):
+        result = localizer.localize(*images[frame])
+        t_err, r_err = pose_errors(result.transform_camera_to_world, sequence.pose(frame))
+        errors.append(t_err)
+        rotations.append(r_err)
+        times.append(result.timings_s["total_s"])
+        depth_times.append(result.timings_s["depth_s"])
+    # frame 1 is a re-localization (no prior): the rate is over the tracked frames
+    return np.array(errors), np.array(rotations), np.array(times[1:]), np.median(depth_times)
+
+
+def run_orb(sequence, scale, images):
+    stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
+    orb = cv2.ORB_create(nfeatures=2000 if scale == 1.0 else 600)
+    matcher = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
+    camera_matrix = stereo.camera_matrix
+    keyframes = []
+    for frame in range(0, 51, 2):
+        left, right = images[frame]
+        kp_l, des_l = orb.detectAndCompute(left, None)
+        kp_r, des_r = orb.detectAndCompute(right, None)
+        uv_l = np.array([k.pt for k in kp_l])
+        uv_r = np.array([k.pt for k in kp_r])
+        matches = matcher.match(des_l, des_r)
+        il = np.array([m.queryIdx for m in matches])
+        ir = np.array([m.trainIdx for m in matches])
+        disparity = uv_l[il, 0] - uv_r[ir, 0]
+        good = (np.abs(uv_l[il, 1] - uv_r[ir, 1]) < 1.5) & (disparity > 0.5)
+        il, disparity = il[good], disparity[good]
+        points = stereo.backproject(uv_l[il], disparity)
+        pose = sequence.pose(frame)
+        keyframes.append((pose, points @ pose[:3, :3].T + pose[:3, 3], des_l[il]))
+    errors, rotations, times = [], [], []
+    previous = None
+    for frame in range(1, 51, 2):
+        start = time.perf_counter()
+        left, _ = images[frame]
+        kp, des = orb.detectAndCompute(left, None)
+        uv = np.array([k.pt for k in kp])
+        if previous is None:
+            chosen = range(len(keyframes))
+        else:
+            distance = [np.linalg.norm(k[0][:3, 3] - previous[:3, 3]) for k in keyframes]
+            chosen = np.argsort(distance)[:2]
+        points = np.concatenate([keyframes[k][1] for k in chosen])
+        descriptors = np.concatenate([keyframes[k][2] for k in chosen])
+        matches = matcher.match(des, descriptors)
+        query = np.array([m.queryIdx for m in matches])
+        train = np.array([m.trainIdx for m in matches])
+        ok, rvec, tvec, inliers = cv2.solvePnPRansac(
+            points[train],
+            uv[query],
+            camera_matrix,
+            None,
+            flags=cv2.SOLVEPNP_SQPNP,
+            reprojectionError=2.0 * max(scale, 0.5),
+            iterationsCount=200,
+        )
+        if ok and inliers is not None and len(inliers) >= 6:
+            idx = inliers.ravel()
+            rvec, tvec = cv2.solvePnPRefineLM(
+                points[train][idx], uv[query][idx], camera_matrix, None, rvec, tvec
+            )
+            rotation, _ = cv2.Rodrigues(rvec)
+            pose = invert_transform(make_transform(rotation, tvec.ravel()))
+            previous = pose
+        else:
+            pose = previous if previous is not None else np.eye(4)
+        times.append(time.perf_counter() - start)
+        t_err, r_err = pose_errors(pose, sequence.pose(frame))
+        errors.append(t_err)
+        rotations.append(r_err)
+    return np.array(errors), np.array(rotations), np.array(times[1:])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    shared = Path(
+        os.environ.get("SOTNAV_SHARED", Path(__file__).resolve().parents[1].parent / "shared")
+    )
+    parser.add_argument("--data", default=str(shared / "data" / "kitti_odometry_06_f000-050"))
+    args = parser.parse_args()
+    cv2.setNumThreads(1)
+    sequence = KittiSequence.open(args.data)
+    figures = {}
+    for label, scale in (("full", 1.0), ("320", WIDTH_320 / sequence.stereo.width)):
+        stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
+        images = {i: _resized(sequence, i, (stereo.width, stereo.height)) for i in range(51)}
+        for method in ("block_matching", "epipolar"):
+            err, rot, times, depth = run_sotnav(sequence, scale, images, method)
+            print(
+                f"sotnav[{label} {stereo.width}x{stereo.height} depth={method}]: median "
+                f"{100 * np.median(err):.2f} cm, max {100 * err.max():.2f} cm, median rotation "
+                f"{np.degrees(np.median(rot)):.3f} deg, rate {1 / np.median(times):.1f} Hz "
+                f"(depth step {1000 * depth:.2f} ms)"
+            )
+            if method == "block_matching":
+                figures[label] = (np.median(err), 1 / np.median(times))
+        err, rot, times = run_orb(sequence, scale, images)
+        print(
+            f"opencv_orb[{label}]: median {100 * np.median(err):.2f} cm, max {100 * err.max():.2f} "
+            f"cm, median rotation {np.degrees(np.median(rot)):.3f} deg, "
+            f"rate {1 / np.median(times):.1f} Hz"
+        )
+        figures[f"orb_{label}"] = (np.median(err), 1 / np.median(times))
+    print(f"loc_median_error_m={figures['full'][0]:.4f}")
+    print(f"loc_rate_hz_320={figures['320'][1]:.1f}")
+    print(f"loc_rate_ratio_vs_opencv_orb={figures['320'][1] / figures['orb_320'][1]:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""Benchmark: plan and generate the paper's 32-step 2 m walk.
+
+Prints median planning and generation times over repeated runs, then, as its last line,
+``pattern_realtime_factor=<robot seconds / compute seconds>`` for planning + generation with
+the preview gains designed once per parameter set (the factor including the Riccati solve is
+printed just before it).
+
+Usage: .venv/bin/python bench/walking.py [--repeats N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+# Run as a script, this file's folder comes first on sys.path and its name would shadow the
+# ``walking`` package: put the repository root there instead.
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+sys.path.insert(0, str(_HERE.parent))
+
+from walking.pattern import generate_walk  # noqa: E402
+from walking.preview_control import compute_preview_gains  # noqa: E402
+from walking.scenarios import paper_scenario  # noqa: E402
+
+
+def main() -> int:
+    """Run the benchmark and print its figures."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=20, help="timed runs (median reported)")
+    args = parser.parse_args()
+    scenario = paper_scenario()
+    plan_times, walk_times, gain_times, full_times = [], [], [], []
+    for _ in range(args.repeats + 1):  # the first run warms up caches and is discarded
+        t0 = time.perf_counter()
+        plan = scenario.plan()
+        t1 = time.perf_counter()
+        gains = compute_preview_gains(scenario.parameters)
+        t2 = time.perf_counter()
+        trajectory = generate_walk(plan, scenario.parameters, gains)
+        t3 = time.perf_counter()
+        generate_walk(plan, scenario.parameters)
+        t4 = time.perf_counter()
+        plan_times.append(t1 - t0)
+        gain_times.append(t2 - t1)
+        walk_times.append(t3 - t2)
+        full_times.append(t4 - t3)
+    plan_s = float(np.median(plan_times[1:]))
+    walk_s = float(np.median(walk_times[1:]))
+    gain_s = float(np.median(gain_times[1:]))
+    full_s = float(np.median(full_times[1:]))
+    print(f"steps={plan.n_steps} path_length_m={plan.path_length_m:.3f}")
+    print(f"samples={trajectory.n_samples} robot_duration_s={trajectory.duration_s:.2f}")
+    print(f"plan_median_ms={plan_s * 1e3:.2f}")
+    print(f"preview_gains_median_ms={gain_s * 1e3:.2f} (Riccati, once per parameter set)")
+    print(f"generate_with_gains_median_ms={walk_s * 1e3:.2f}")
+    print(f"generate_including_gains_median_ms={full_s * 1e3:.2f}")
+    print(f"realtime_factor_including_gains={trajectory.duration_s / (plan_s + full_s):.0f}")
+    print(f"pattern_realtime_factor={trajectory.duration_s / (plan_s + walk_s):.0f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

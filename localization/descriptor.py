@@ -1,0 +1,93 @@
+"""16-dim upright SURF-like descriptor computed from integral images.
+
+For a feature at pyramid level l, the window of 2×2 sub-regions of ``subregion_px`` level pixels
+is centred on the feature. Each sub-region contributes (Σdx, Σdy, Σ|dx|, Σ|dy|) of Haar-wavelet
+responses of size ``haar_px``; the 16 numbers are normalized to unit length. The responses are
+computed densely per level with one filter and summed over sub-regions with one 4-channel integral
+image, so a descriptor costs 9 integral-image lookups. Haar wavelets sum to zero, so the descriptor
+is invariant to a brightness offset; the normalization makes it invariant to a contrast gain.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from localization.errors import ParameterError
+
+DESCRIPTOR_SIZE = 16
+
+
+@dataclass(frozen=True)
+class DescriptorParams:
+    """Parameters of the SURF-like descriptor.
+
+    Attributes:
+        subregion_px: Side of each of the 2×2 sub-regions, in pixels of the feature's level [px].
+        haar_px: Side of the Haar wavelets (even), in level pixels [px].
+    """
+
+    subregion_px: int = 8
+    haar_px: int = 2
+
+    def __post_init__(self) -> None:
+        if self.subregion_px < 2:
+            raise ParameterError(f"subregion_px must be >= 2, got {self.subregion_px}")
+        if self.haar_px < 2 or self.haar_px % 2:
+            raise ParameterError(f"haar_px must be even and >= 2, got {self.haar_px}")
+
+    @property
+    def margin_px(self) -> int:
+        """Distance to the image border a feature needs for its window [level px]."""
+        return self.subregion_px + self.haar_px // 2 + 1
+
+
+def haar_integral(image: np.ndarray, haar_px: int) -> np.ndarray:
+    """Integral image of the dense Haar responses (dx, dy, |dx|, |dy|) of an (H, W) image.
+
+    Returns:
+        (H + 1, W + 1, 4) float64 integral image.
+    """
+    half = haar_px // 2
+    kernel_x = np.ones((haar_px, haar_px), dtype=np.float32)
+    kernel_x[:, :half] = -1.0
+    source = image.astype(np.float32)
+    dx = cv2.filter2D(source, cv2.CV_32F, kernel_x, borderType=cv2.BORDER_REPLICATE)
+    dy = cv2.filter2D(source, cv2.CV_32F, kernel_x.T, borderType=cv2.BORDER_REPLICATE)
+    responses = cv2.merge([dx, dy, np.abs(dx), np.abs(dy)])
+    return cv2.integral(responses, sdepth=cv2.CV_64F)
+
+
+def describe(
+    integrals: list[np.ndarray], uv_level: np.ndarray, level: np.ndarray, params: DescriptorParams
+) -> np.ndarray:
+    """Descriptors of features given in their level's pixels.
+
+    Args:
+        integrals: Per pyramid level, the output of :func:`haar_integral`.
+        uv_level: (N, 2) feature positions in their level's pixels [px]; must lie at least
+            ``params.margin_px`` from the border.
+        level: (N,) pyramid level of each feature.
+        params: Descriptor parameters.
+
+    Returns:
+        (N, 16) float32 unit descriptors (all-zero rows for perfectly flat windows).
+    """
+    count = len(uv_level)
+    sums = np.zeros((count, 3, 3, 4))
+    offsets = np.array([-params.subregion_px, 0, params.subregion_px])
+    centre = np.rint(uv_level).astype(np.int64)
+    for index, integral in enumerate(integrals):
+        selected = np.flatnonzero(level == index)
+        if selected.size == 0:
+            continue
+        height, width = integral.shape[0] - 1, integral.shape[1] - 1
+        cols = np.clip(centre[selected, 0, None] + offsets, 0, width)
+        rows = np.clip(centre[selected, 1, None] + offsets, 0, height)
+        sums[selected] = integral[rows[:, :, None], cols[:, None, :]]
+    boxes = sums[:, 1:, 1:] - sums[:, :-1, 1:] - sums[:, 1:, :-1] + sums[:, :-1, :-1]
+    descriptors = boxes.reshape(count, DESCRIPTOR_SIZE)
+    norm = np.linalg.norm(descriptors, axis=1, keepdims=True)
+    return (descriptors / np.maximum(norm, 1e-12)).astype(np.float32)

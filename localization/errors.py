@@ -1,0 +1,31 @@
+"""Exception tree of the ``localization`` package."""
+
+from __future__ import annotations
+
+
+class LocalizationError(Exception):
+    """Base class of every error raised by the ``localization`` package."""
+
+
+class CalibrationError(LocalizationError, ValueError):
+    """Camera calibration is missing, malformed or does not match the images."""
+
+
+class ImageError(LocalizationError, ValueError):
+    """An image is missing, has the wrong size or type."""
+
+
+class MapFormatError(LocalizationError, ValueError):
+    """A map file is corrupt, truncated, of the wrong version or fails its checksum."""
+
+
+class MapError(LocalizationError, ValueError):
+    """A prior map is empty or internally inconsistent (bad indices, shapes, non-finite values)."""
+
+
+class ParameterError(LocalizationError, ValueError):
+    """A localization parameter is out of its valid range; the message gives the range."""
+
+
+class DatasetError(LocalizationError, ValueError):
+    """A dataset folder (KITTI layout) is missing files or holds malformed ones."""

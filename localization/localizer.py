@@ -1,0 +1,371 @@
+"""Stereo localization against a prior map, with visual-odometry fallback and re-localization.
+
+Per frame: features and stereo points of the pair; if tracking, visibility prediction around the
+predicted pose (the caller's, or a constant-velocity prediction), window matching, RANSAC + LM;
+a second matching pass with a small window around that pose, and a final refinement. When
+map-based estimation fails, stereo visual odometry against the previous frame carries the pose
+(status VO). After ``max_failures`` consecutive frames without a map-based pose, or when visual
+odometry fails too, the localizer is lost: it re-localizes against the keyframes on each new frame
+(status RELOCALIZED on success), and reports LOST with the last known pose meanwhile.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from localization.camera import RectifiedStereo
+from localization.errors import CalibrationError, MapError, ParameterError
+from localization.frame import Frame, FrontendParams, extract_frame
+from localization.matching import MatchParams, match_in_window
+from localization.pose import PoseParams, PoseResult, estimate_pose, refine_pose
+from localization.prior_map import PriorMap
+from localization.relocalization import RelocalizationParams, relocalize
+from localization.se3 import invert_transform
+from localization.visibility import VisibilityParams, predict_visible_points
+from sot.sensors import EstimateStatus
+
+LOST_VARIANCE = 1e6  # [m², rad²] covariance diagonal of a LOST estimate
+
+
+@dataclass(frozen=True)
+class LocalizerParams:
+    """Parameters of the localizer.
+
+    Attributes:
+        frontend: Feature front end.
+        visibility: Visibility prediction.
+        match: Window matching.
+        pose: Robust pose estimation (mode 6dof / 3dof).
+        relocalization: Re-localization against keyframes.
+        max_failures: Consecutive frames without a map-based pose before declaring lost [-].
+        vo_variance_per_frame: Variance added per VO frame to the pose covariance [m², rad²].
+        calibration_tolerance: Relative tolerance of the rig-versus-map calibration check [-].
+    """
+
+    frontend: FrontendParams = field(default_factory=FrontendParams)
+    visibility: VisibilityParams = field(default_factory=VisibilityParams)
+    match: MatchParams = field(default_factory=MatchParams)
+    pose: PoseParams = field(default_factory=PoseParams)
+    relocalization: RelocalizationParams = field(default_factory=RelocalizationParams)
+    max_failures: int = 100
+    vo_variance_per_frame: float = 1e-4
+    calibration_tolerance: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if self.max_failures < 1:
+            raise ParameterError(f"max_failures must be >= 1, got {self.max_failures}")
+        if self.vo_variance_per_frame < 0 or self.calibration_tolerance <= 0:
+            raise ParameterError("vo_variance_per_frame >= 0 and calibration_tolerance > 0")
+
+
+@dataclass(frozen=True)
+class LocalizationResult:
+    """Outcome of localizing one stereo pair.
+
+    Attributes:
+        status: TRACKING, VO, LOST or RELOCALIZED.
+        transform_camera_to_world: (4, 4) ``world_M_camera`` (last known pose when LOST).
+        covariance: (6, 6) local-frame covariance (x, y, z, rx, ry, rz) [m², rad²].
+        num_features: Features detected [-].
+        num_matches: Putative matches used by the final estimate [-].
+        num_inliers: Inliers of the final estimate [-].
+        rms_px: RMS reprojection error of the inliers [px] (inf when none).
+        timings_s: Compute time per stage and in total [s].
+        reason: Why the map-based pose failed, if it did.
+    """
+
+    status: EstimateStatus
+    transform_camera_to_world: np.ndarray
+    covariance: np.ndarray
+    num_features: int
+    num_matches: int
+    num_inliers: int
+    rms_px: float
+    timings_s: dict[str, float]
+    reason: str = ""
+
+    @property
+    def usable(self) -> bool:
+        """Whether the pose may be used (status is not LOST)."""
+        return self.status is not EstimateStatus.LOST
+
+
+def check_calibration(stereo: RectifiedStereo, map_stereo: RectifiedStereo, tol: float) -> None:
+    """Raise :class:`CalibrationError` if a rig differs from the one the map was built with."""
+    fields = ("fx", "fy", "cx", "cy", "baseline_m", "width", "height")
+    for name in fields:
+        have, want = float(getattr(stereo, name)), float(getattr(map_stereo, name))
+        if abs(have - want) > tol * max(abs(want), 1.0):
+            raise CalibrationError(
+                f"camera {name} = {have:g} but the map was built with {want:g}; localize with the "
+                "mapping calibration (or RectifiedStereo.scaled of it), or rebuild the map"
+            )
+
+
+class StereoLocalizer:
+    """Localizes rectified stereo pairs in a prior map (stateful: keeps the track)."""
+
+    def __init__(
+        self,
+        prior_map: PriorMap,
+        params: LocalizerParams | None = None,
+        stereo: RectifiedStereo | None = None,
+    ) -> None:
+        """Create a localizer.
+
+        Args:
+            prior_map: The map; must not be empty.
+            params: Parameters (defaults if None).
+            stereo: Rig of the images to localize; defaults to the map's. Must match it.
+
+        Raises:
+            MapError: If the map has no point or no keyframe.
+            CalibrationError: If ``stereo`` differs from the map's rig.
+        """
+        if prior_map.is_empty:
+            raise MapError(
+                f"cannot localize in an empty map ({prior_map.num_points} points, "
+                f"{prior_map.num_keyframes} keyframes); build one with `sotnav map`"
+            )
+        self.params = params or LocalizerParams()
+        self.stereo = stereo or prior_map.stereo
+        check_calibration(self.stereo, prior_map.stereo, self.params.calibration_tolerance)
+        self.map = prior_map
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the track: the next frame is re-localized."""
+        self._lost = True
+        self._failures = 0
+        self._last_pose: np.ndarray | None = None
+        self._velocity = np.eye(4)  # last_M_current of the last motion
+        self._previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # VO landmarks
+        self._vo_covariance = np.zeros((6, 6))
+
+    @property
+    def lost(self) -> bool:
+        """Whether the localizer is lost (it re-localizes on the next frame)."""
+        return self._lost
+
+    @property
+    def consecutive_failures(self) -> int:
+        """Frames since the last map-based pose [-]."""
+        return self._failures
+
+    def predicted_pose(self) -> np.ndarray | None:
+        """Constant-velocity prediction of the next ``world_M_camera``, None when lost."""
+        if self._last_pose is None or self._lost:
+            return None
+        return self._last_pose @ self._velocity
+
+    def _track(
+        self,
+        frame: Frame,
+        tree: cKDTree,
+        prediction: np.ndarray,
+        points_world: np.ndarray,
+        descriptors: np.ndarray,
+        uv: np.ndarray,
+    ) -> tuple[PoseResult, int]:
+        """Two-pass window matching + robust pose against given landmarks."""
+        params = self.params
+        point_idx, feature_idx = match_in_window(
+            uv, descriptors, tree, frame.descriptors, params.match.search_radius_px, params.match
+        )
+        first = estimate_pose(
+            points_world[point_idx],
+            frame.uv[feature_idx],
+            frame.points_camera[feature_idx],
+            frame.has_depth[feature_idx],
+            self.stereo,
+            params.pose,
+            prediction,
+        )
+        if not first.success:
+            return first, len(point_idx)
+        pose = first.transform_camera_to_world
+        points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
+        front = points_camera[:, 2] > 0.1
+        index = np.flatnonzero(front)
+        projected = self.stereo.project(points_camera[front])
+        point_idx, feature_idx = match_in_window(
+            projected,
+            descriptors[index],
+            tree,
+            frame.descriptors,
+            params.match.refine_radius_px,
+            params.match,
+        )
+        point_idx = index[point_idx]
+        if len(point_idx) < params.pose.min_inliers:
+            return first, len(point_idx)
+        matched_world, matched_uv = points_world[point_idx], frame.uv[feature_idx]
+        refined, covariance, rms = refine_pose(
+            pose, matched_world, matched_uv, self.stereo, params.pose
+        )
+        camera = (matched_world - refined[:3, 3]) @ refined[:3, :3]
+        error = np.linalg.norm(self.stereo.project(camera) - matched_uv, axis=1)
+        inliers = (error < params.pose.inlier_threshold_px) & (camera[:, 2] > 0.1)
+        if inliers.sum() < max(params.pose.min_inliers, first.inliers.sum() // 2):
+            return first, len(point_idx)
+        refined, covariance, rms = refine_pose(
+            refined, matched_world[inliers], matched_uv[inliers], self.stereo, params.pose
+        )
+        return PoseResult(True, refined, covariance, inliers, rms), len(point_idx)
+
+    def _track_map(
+        self, frame: Frame, tree: cKDTree, prediction: np.ndarray
+    ) -> tuple[PoseResult, int]:
+        indices, uv = predict_visible_points(
+            self.map, prediction, self.stereo, self.params.visibility
+        )
+        return self._track(
+            frame,
+            tree,
+            prediction,
+            self.map.points_world[indices],
+            self.map.point_descriptors[indices],
+            uv,
+        )
+
+    def _track_previous(
+        self, frame: Frame, tree: cKDTree, prediction: np.ndarray
+    ) -> tuple[PoseResult, int]:
+        if self._previous is None:
+            return PoseResult(
+                False, prediction, np.eye(6), np.zeros(0, bool), np.inf, "no previous frame"
+            ), 0
+        points_world, descriptors, _ = self._previous
+        camera = (points_world - prediction[:3, 3]) @ prediction[:3, :3]
+        front = camera[:, 2] > 0.1
+        return self._track(
+            frame,
+            tree,
+            prediction,
+            points_world[front],
+            descriptors[front],
+            self.stereo.project(camera[front]),
+        )
+
+    def localize(
+        self, left: np.ndarray, right: np.ndarray, predicted_pose: np.ndarray | None = None
+    ) -> LocalizationResult:
+        """Localize one rectified stereo pair.
+
+        Args:
+            left: (H, W) left image (uint8 grayscale, or BGR converted to gray).
+            right: (H, W) right image of the same size.
+            predicted_pose: (4, 4) predicted ``world_M_camera`` (e.g. from odometry); a
+                constant-velocity prediction is used when None.
+
+        Returns:
+            The estimate with its status; a LOST estimate carries the last known pose.
+
+        Raises:
+            ImageError: If an image is missing or the two differ in size.
+            CalibrationError: If the image size does not match the calibration.
+        """
+        start = time.perf_counter()
+        left, right = self.stereo.check_images(left, right)
+        frame = extract_frame(left, right, self.stereo, self.params.frontend)
+        tree = cKDTree(frame.uv) if len(frame) else cKDTree(np.zeros((0, 2)))
+        timings = dict(frame.timings_s)
+        features_done = time.perf_counter()
+        prediction = predicted_pose if predicted_pose is not None else self.predicted_pose()
+        status, reason, matches = EstimateStatus.LOST, "", 0
+        result: PoseResult | None = None
+        if len(frame) == 0:
+            reason = "no feature detected (black or textureless image)"
+        elif self._lost or prediction is None:
+            reloc = relocalize(
+                frame, self.map, self.stereo, self.params.relocalization, self.params.pose
+            )
+            if reloc.pose.success:
+                tracked, matches = self._track_map(
+                    frame, tree, reloc.pose.transform_camera_to_world
+                )
+                result = tracked if tracked.success else reloc.pose
+                status = EstimateStatus.RELOCALIZED
+            else:
+                reason = f"re-localization refused: {reloc.pose.reason}"
+        else:
+            tracked, matches = self._track_map(frame, tree, prediction)
+            if tracked.success:
+                result, status = tracked, EstimateStatus.TRACKING
+            else:
+                reason = f"map tracking failed: {tracked.reason}"
+                odometry, matches = self._track_previous(frame, tree, prediction)
+                if odometry.success and self._failures + 1 < self.params.max_failures:
+                    result, status = odometry, EstimateStatus.VO
+                elif odometry.success:
+                    reason += f"; {self.params.max_failures} frames without the map: lost"
+                else:
+                    reason += f"; visual odometry failed: {odometry.reason}"
+        pose_done = time.perf_counter()
+        timings["features_s"] = features_done - start
+        timings["pose_s"] = pose_done - features_done
+        return self._update(frame, status, result, matches, reason, timings, start)
+
+    def _update(
+        self,
+        frame: Frame,
+        status: EstimateStatus,
+        result: PoseResult | None,
+        matches: int,
+        reason: str,
+        timings: dict[str, float],
+        start: float,
+    ) -> LocalizationResult:
+        if result is None or status is EstimateStatus.LOST:
+            self._lost = True
+            self._failures += 1
+            self._previous = None
+            pose = self._last_pose if self._last_pose is not None else np.eye(4)
+            timings["total_s"] = time.perf_counter() - start
+            return LocalizationResult(
+                EstimateStatus.LOST,
+                pose.copy(),
+                np.eye(6) * LOST_VARIANCE,
+                len(frame),
+                matches,
+                0,
+                np.inf,
+                timings,
+                reason,
+            )
+        pose = result.transform_camera_to_world
+        covariance = result.covariance
+        if status is EstimateStatus.VO:
+            self._failures += 1
+            self._vo_covariance = (
+                self._vo_covariance + np.eye(6) * self.params.vo_variance_per_frame
+            )
+            covariance = covariance + self._vo_covariance
+        else:
+            self._failures = 0
+            self._vo_covariance = np.zeros((6, 6))
+        if self._last_pose is not None and not self._lost:
+            self._velocity = invert_transform(self._last_pose) @ pose
+        else:
+            self._velocity = np.eye(4)
+        self._last_pose = pose.copy()
+        self._lost = False
+        depth = frame.has_depth
+        world = frame.points_camera[depth] @ pose[:3, :3].T + pose[:3, 3]
+        self._previous = (world, frame.descriptors[depth], frame.uv[depth])
+        timings["total_s"] = time.perf_counter() - start
+        return LocalizationResult(
+            status,
+            pose.copy(),
+            covariance,
+            len(frame),
+            matches,
+            int(result.inliers.sum()),
+            result.rms_px,
+            timings,
+            reason,
+        )

@@ -1,0 +1,110 @@
+"""Versioned, checksummed map files.
+
+Layout (little endian): the 10-byte magic ``b"SOTNAVMAP\\n"``, a uint32 format version, a uint64
+payload length, the 32-byte SHA-256 of the payload, then the payload: an ``.npz`` archive of the
+map arrays plus a JSON ``meta`` record (rig calibration). Loading checks every field and builds
+the map only when all pass, so a corrupt, truncated or wrong-version file raises
+:class:`MapFormatError` and nothing is half-loaded. Saving writes a temporary file and renames it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import struct
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from localization.camera import RectifiedStereo
+from localization.errors import CalibrationError, MapError, MapFormatError
+from localization.prior_map import PriorMap
+
+MAGIC = b"SOTNAVMAP\n"
+FORMAT_VERSION = 1
+_HEADER = struct.Struct("<IQ32s")
+_ARRAYS = (
+    "points_world",
+    "point_descriptors",
+    "keyframe_poses",
+    "keyframe_ids",
+    "keyframe_offsets",
+    "observation_point",
+    "observation_uv",
+    "observation_descriptor",
+)
+
+
+def map_to_bytes(prior_map: PriorMap) -> bytes:
+    """Serialize a map into the versioned, checksummed byte format."""
+    meta = {"format_version": FORMAT_VERSION, "stereo": asdict(prior_map.stereo)}
+    meta["stereo"] = {
+        k: (float(v) if k not in ("width", "height") else int(v)) for k, v in meta["stereo"].items()
+    }
+    buffer = io.BytesIO()
+    arrays = {name: getattr(prior_map, name) for name in _ARRAYS}
+    np.savez(buffer, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8), **arrays)
+    payload = buffer.getvalue()
+    digest = hashlib.sha256(payload).digest()
+    return MAGIC + _HEADER.pack(FORMAT_VERSION, len(payload), digest) + payload
+
+
+def map_from_bytes(data: bytes, source: str = "<bytes>") -> PriorMap:
+    """Parse and validate a serialized map.
+
+    Raises:
+        MapFormatError: Bad magic, wrong version, truncation, checksum mismatch or bad content.
+    """
+    header_end = len(MAGIC) + _HEADER.size
+    if len(data) < header_end or not data.startswith(MAGIC):
+        raise MapFormatError(f"{source}: not a sotnav map file (bad magic or too short)")
+    version, length, digest = _HEADER.unpack_from(data, len(MAGIC))
+    if version != FORMAT_VERSION:
+        raise MapFormatError(
+            f"{source}: map format version {version}, this build reads version {FORMAT_VERSION}; "
+            "rebuild the map with `sotnav map`"
+        )
+    payload = data[header_end:]
+    if len(payload) != length:
+        raise MapFormatError(
+            f"{source}: payload is {len(payload)} bytes, header says {length} (truncated file?)"
+        )
+    if hashlib.sha256(payload).digest() != digest:
+        raise MapFormatError(f"{source}: checksum mismatch, the file is corrupt")
+    try:
+        with np.load(io.BytesIO(payload), allow_pickle=False) as archive:
+            missing = [name for name in (*_ARRAYS, "meta") if name not in archive.files]
+            if missing:
+                raise MapFormatError(f"{source}: map file lacks fields {missing}")
+            arrays = {name: np.array(archive[name]) for name in _ARRAYS}
+            meta = json.loads(bytes(archive["meta"]).decode())
+        stereo = RectifiedStereo(**meta["stereo"])
+        return PriorMap(stereo=stereo, **arrays)
+    except MapFormatError:
+        raise
+    except (MapError, CalibrationError, ValueError, KeyError, TypeError, OSError) as error:
+        raise MapFormatError(f"{source}: invalid map content ({error})") from error
+
+
+def save_map(prior_map: PriorMap, path: str | Path) -> None:
+    """Write a map file atomically (temporary file then rename)."""
+    path = Path(path)
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_bytes(map_to_bytes(prior_map))
+    os.replace(temporary, path)
+
+
+def load_map(path: str | Path) -> PriorMap:
+    """Read and validate a map file.
+
+    Raises:
+        FileNotFoundError: If the file does not exist.
+        MapFormatError: If it is corrupt, truncated or of another format version.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"map file {path} does not exist")
+    return map_from_bytes(path.read_bytes(), str(path))

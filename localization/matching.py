@@ -1,0 +1,90 @@
+"""Putative matches between projected map points and image features, inside a search window.
+
+Features are indexed by position in a k-d tree; each projected point queries its ``k`` nearest
+features within ``radius_px`` and keeps the one of smallest descriptor distance, if below the
+threshold and clearly better than the runner-up. A feature claimed by several points goes to the
+closest descriptor. Everything is vectorized over points.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from localization.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class MatchParams:
+    """Parameters of window matching.
+
+    Attributes:
+        search_radius_px: Window radius around the prediction of the first pass [px].
+        refine_radius_px: Window radius around the first-pass pose of the second pass [px].
+        max_descriptor_distance: Largest accepted Euclidean distance of unit descriptors [-].
+        ratio: The best distance must be below ``ratio`` × the second best in the window [-].
+        candidates: Nearest features examined per point [-].
+    """
+
+    search_radius_px: float = 30.0
+    refine_radius_px: float = 4.0
+    max_descriptor_distance: float = 0.45
+    ratio: float = 0.9
+    candidates: int = 8
+
+    def __post_init__(self) -> None:
+        if self.search_radius_px <= 0 or self.refine_radius_px <= 0:
+            raise ParameterError("search_radius_px and refine_radius_px must be > 0 [px]")
+        if not 0 < self.max_descriptor_distance <= 2.0:
+            raise ParameterError("max_descriptor_distance must be in (0, 2]")
+        if not 0 < self.ratio <= 1.0 or self.candidates < 1:
+            raise ParameterError("ratio must be in (0, 1] and candidates >= 1")
+
+
+def match_in_window(
+    projected_uv: np.ndarray,
+    point_descriptors: np.ndarray,
+    feature_tree: cKDTree,
+    feature_descriptors: np.ndarray,
+    radius_px: float,
+    params: MatchParams,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Match projected points to features.
+
+    Args:
+        projected_uv: (M, 2) predicted positions of the points [px].
+        point_descriptors: (M, 16) descriptors of the points.
+        feature_tree: k-d tree over the (N, 2) feature positions [px].
+        feature_descriptors: (N, 16) descriptors of the features.
+        radius_px: Search window radius [px].
+        params: Thresholds.
+
+    Returns:
+        (point_index, feature_index): two (C,) int arrays of one-to-one matches.
+    """
+    count = feature_tree.n
+    if count == 0 or len(projected_uv) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty.copy()
+    k = min(params.candidates, count)
+    _, neighbours = feature_tree.query(projected_uv, k=k, distance_upper_bound=radius_px)
+    neighbours = neighbours.reshape(len(projected_uv), k)
+    valid = neighbours < count
+    gathered = feature_descriptors[np.where(valid, neighbours, 0)]  # (M, k, 16)
+    similarity = np.einsum("mkd,md->mk", gathered, point_descriptors)
+    distance = np.sqrt(np.maximum(2.0 - 2.0 * similarity, 0.0))
+    distance = np.where(valid, distance, np.inf)
+    order = np.argsort(distance, axis=1)[:, :2] if k > 1 else np.zeros((len(distance), 1), int)
+    rows = np.arange(len(distance))
+    best = distance[rows, order[:, 0]]
+    second = distance[rows, order[:, 1]] if k > 1 else np.full(len(distance), np.inf)
+    accepted = (best <= params.max_descriptor_distance) & (best < params.ratio * second)
+    point_index = np.flatnonzero(accepted)
+    feature_index = neighbours[point_index, order[point_index, 0]]
+    best = best[point_index]
+    by_distance = np.argsort(best, kind="stable")
+    _, first = np.unique(feature_index[by_distance], return_index=True)
+    keep = by_distance[first]
+    return point_index[keep], feature_index[keep]

@@ -1,0 +1,41 @@
+"""Parameter sets for outdoor stereo (KITTI-like) images, scaled to the image resolution."""
+
+from __future__ import annotations
+
+from localization.features import FeatureParams
+from localization.frame import FrontendParams
+from localization.localizer import LocalizerParams
+from localization.map_builder import MappingParams
+from localization.matching import MatchParams
+from localization.pose import PoseParams
+from localization.stereo import StereoParams
+
+
+def kitti_params(
+    scale: float = 1.0, depth_method: str = "block_matching"
+) -> tuple[MappingParams, LocalizerParams]:
+    """Mapping and localization parameters for KITTI images resized by ``scale`` [-].
+
+    Full resolution (1226 × 370 px) uses three pyramid levels and 1200 corners; about 320 px wide
+    (scale ≈ 0.26) uses two levels and 500 corners. Windows and thresholds scale with the image.
+    KITTI's world frame is the first camera's optical frame, so "up" is −y.
+    """
+    full = scale >= 0.75
+    frontend = FrontendParams(
+        features=FeatureParams(
+            num_levels=3 if full else 2,
+            max_features=1200 if full else 500,
+            border_px=12 if full else 10,
+        ),
+        stereo=StereoParams(method=depth_method, min_depth_m=3.0),
+    )
+    match = MatchParams(
+        search_radius_px=30.0 * max(scale, 0.4), refine_radius_px=4.0 * max(scale, 0.5)
+    )
+    pose = PoseParams(
+        up_axis_world=(0.0, -1.0, 0.0),
+        inlier_threshold_px=2.0 * max(scale, 0.5),
+        min_sigma_px=0.3 * scale,
+    )
+    mapping = MappingParams(frontend=frontend, match=match)
+    return mapping, LocalizerParams(frontend=frontend, match=match, pose=pose)

@@ -1,0 +1,135 @@
+"""Re-localization against the map's keyframes with epipolar RANSAC.
+
+The frame's descriptors are matched (mutual nearest neighbours with a ratio test) to the stored
+observations of every keyframe; a fundamental matrix is fitted by RANSAC
+(``cv2.findFundamentalMat``)
+for each keyframe with enough matches. The keyframe with the highest inlier ratio wins; below
+``min_inlier_ratio`` the re-localization is refused. The pose then comes from the winner's
+epipolar inliers whose observation has a map point, by the robust 2D–3D estimator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from localization.camera import RectifiedStereo
+from localization.errors import ParameterError
+from localization.frame import Frame
+from localization.pose import PoseParams, PoseResult, estimate_pose
+from localization.prior_map import PriorMap
+
+
+@dataclass(frozen=True)
+class RelocalizationParams:
+    """Parameters of re-localization.
+
+    Attributes:
+        min_matches: Fewest descriptor matches for a keyframe to be tested [-].
+        min_inlier_ratio: Smallest accepted epipolar inlier ratio of the winner [-].
+        epipolar_threshold_px: RANSAC threshold of the essential matrix [px].
+        ratio: Lowe ratio of the descriptor matching [-].
+        ransac_iterations: Iterations of the fundamental-matrix RANSAC [-].
+    """
+
+    min_matches: int = 20
+    min_inlier_ratio: float = 0.4
+    epipolar_threshold_px: float = 1.0
+    ratio: float = 0.85
+    ransac_iterations: int = 500
+
+    def __post_init__(self) -> None:
+        if self.min_matches < 8 or not 0 < self.min_inlier_ratio <= 1:
+            raise ParameterError("min_matches >= 8 and min_inlier_ratio in (0, 1] needed")
+        if self.ransac_iterations < 1:
+            raise ParameterError(f"ransac_iterations must be >= 1, got {self.ransac_iterations}")
+        if self.epipolar_threshold_px <= 0 or not 0 < self.ratio <= 1:
+            raise ParameterError("epipolar_threshold_px > 0 and ratio in (0, 1] needed")
+
+
+@dataclass(frozen=True)
+class RelocalizationResult:
+    """Outcome of a re-localization attempt.
+
+    Attributes:
+        pose: The 2D–3D pose result (``success`` False when refused).
+        keyframe: Index of the winning keyframe, -1 if none.
+        inlier_ratio: Its epipolar inlier ratio [-].
+    """
+
+    pose: PoseResult
+    keyframe: int
+    inlier_ratio: float
+
+
+def _mutual_matches(a: np.ndarray, b: np.ndarray, ratio: float) -> tuple[np.ndarray, np.ndarray]:
+    similarity = a @ b.T
+    if similarity.shape[1] < 2 or similarity.shape[0] < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    best_b = np.argmax(similarity, axis=1)
+    best_a = np.argmax(similarity, axis=0)
+    top2 = -np.partition(-similarity, 1, axis=1)[:, :2]
+    dist = np.sqrt(np.maximum(2.0 - 2.0 * top2, 0.0))
+    rows = np.arange(len(a))
+    good = (best_a[best_b] == rows) & (dist[:, 0] < ratio * dist[:, 1])
+    return rows[good], best_b[good]
+
+
+def relocalize(
+    frame: Frame,
+    prior_map: PriorMap,
+    stereo: RectifiedStereo,
+    params: RelocalizationParams,
+    pose_params: PoseParams,
+) -> RelocalizationResult:
+    """Find the camera pose of a frame without a prior, from the map's keyframes."""
+    if len(frame) < params.min_matches:
+        reason = f"only {len(frame)} features, need >= {params.min_matches}"
+        return RelocalizationResult(
+            PoseResult(False, np.eye(4), np.eye(6) * 1e6, np.zeros(0, bool), np.inf, reason),
+            -1,
+            0.0,
+        )
+    best = (-1, 0.0, np.zeros(0, np.int64), np.zeros(0, np.int64))
+    for keyframe in range(prior_map.num_keyframes):
+        rows = prior_map.observations(keyframe)
+        frame_idx, obs_idx = _mutual_matches(
+            frame.descriptors, prior_map.observation_descriptor[rows], params.ratio
+        )
+        if len(frame_idx) < params.min_matches:
+            continue
+        _, mask = cv2.findFundamentalMat(
+            frame.uv[frame_idx],
+            prior_map.observation_uv[rows][obs_idx],
+            cv2.FM_RANSAC,
+            params.epipolar_threshold_px,
+            0.99,
+            params.ransac_iterations,
+        )
+        if mask is None:
+            continue
+        inliers = mask.ravel().astype(bool)
+        ratio = float(inliers.mean())
+        if ratio > best[1]:
+            best = (keyframe, ratio, frame_idx[inliers], obs_idx[inliers] + rows.start)
+    keyframe, ratio, frame_idx, obs_rows = best
+    if keyframe < 0 or ratio < params.min_inlier_ratio:
+        reason = f"best keyframe inlier ratio {ratio:.2f} < {params.min_inlier_ratio:.2f}"
+        return RelocalizationResult(
+            PoseResult(False, np.eye(4), np.eye(6) * 1e6, np.zeros(0, bool), np.inf, reason),
+            keyframe,
+            ratio,
+        )
+    points = prior_map.points_world[prior_map.observation_point[obs_rows]]
+    pose = estimate_pose(
+        points,
+        frame.uv[frame_idx],
+        frame.points_camera[frame_idx],
+        frame.has_depth[frame_idx],
+        stereo,
+        pose_params,
+        prior_map.keyframe_poses[keyframe],
+    )
+    return RelocalizationResult(pose, keyframe, ratio)

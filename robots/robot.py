@@ -1,0 +1,307 @@
+"""Robot-agnostic view of a floating-base humanoid: models, named frames, feet, posture.
+
+A :class:`Robot` bundles what the controller needs from a humanoid description: the pinocchio
+kinematic/dynamic model (free-flyer root), its visual and collision geometry, the names of the
+operational frames (:class:`RobotFrames`), the sole polygons and the half-sitting configuration
+with the soles on the floor ``z = 0``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from robots.errors import RobotError, UnknownFrameError, UnknownSideError
+
+SIDES: tuple[str, str] = ("left", "right")
+
+
+@dataclass(frozen=True)
+class RobotFrames:
+    """Names of the operational frames in a robot model (``None`` where the robot lacks one).
+
+    Attributes:
+        waist: Root body frame (free-flyer link).
+        left_ankle: Left ankle-roll frame, axes aligned with the foot when it is flat.
+        right_ankle: Right ankle-roll frame.
+        left_sole: Left sole frame: on the sole surface under the ankle, z up, x forward.
+        right_sole: Right sole frame.
+        gaze: Head frame the cameras are mounted on (head pitch link).
+        left_camera: Left camera, OPTICAL convention (x right, y down, z forward).
+        right_camera: Right camera, OPTICAL convention (x right, y down, z forward).
+        left_gripper: Left hand tool point.
+        right_gripper: Right hand tool point.
+        chest: Upper-torso frame (chest pitch link).
+    """
+
+    waist: str
+    left_ankle: str
+    right_ankle: str
+    left_sole: str
+    right_sole: str
+    gaze: str | None = None
+    left_camera: str | None = None
+    right_camera: str | None = None
+    left_gripper: str | None = None
+    right_gripper: str | None = None
+    chest: str | None = None
+
+    def names(self) -> tuple[str, ...]:
+        """Return the frame names that are defined (not ``None``), in field order."""
+        values = (
+            self.waist,
+            self.left_ankle,
+            self.right_ankle,
+            self.left_sole,
+            self.right_sole,
+            self.gaze,
+            self.left_camera,
+            self.right_camera,
+            self.left_gripper,
+            self.right_gripper,
+            self.chest,
+        )
+        return tuple(v for v in values if v is not None)
+
+
+@dataclass(frozen=True)
+class SoleBounds:
+    """Rectangular sole of the LEFT foot, relative to the point under the ankle [m].
+
+    The right foot is the mirror image (y negated). All four distances are positive.
+
+    Attributes:
+        front: Distance to the toe edge along +x [m].
+        back: Distance to the heel edge along -x [m].
+        outer: Distance to the outer edge along +y for the left foot [m].
+        inner: Distance to the inner edge along -y for the left foot [m].
+    """
+
+    front: float
+    back: float
+    outer: float
+    inner: float
+
+    def __post_init__(self) -> None:
+        values = (self.front, self.back, self.outer, self.inner)
+        if not all(np.isfinite(v) and v > 0.0 for v in values):
+            raise RobotError(
+                f"SoleBounds needs four positive finite distances [m], got front={self.front}, "
+                f"back={self.back}, outer={self.outer}, inner={self.inner}"
+            )
+
+    def polygon(self, side: str) -> np.ndarray:
+        """Return the sole vertices of one foot, counter-clockwise seen from above.
+
+        Args:
+            side: ``"left"`` or ``"right"``.
+
+        Returns:
+            (4, 2) vertices (x, y) in the sole frame [m], starting at the heel-inner corner
+            for the left foot.
+
+        Raises:
+            UnknownSideError: If ``side`` is not ``"left"`` or ``"right"``.
+        """
+        check_side(side)
+        if side == "left":
+            y_low, y_high = -self.inner, self.outer
+        else:
+            y_low, y_high = -self.outer, self.inner
+        return np.array(
+            [
+                [-self.back, y_low],
+                [self.front, y_low],
+                [self.front, y_high],
+                [-self.back, y_high],
+            ]
+        )
+
+
+def check_side(side: object) -> str:
+    """Validate a foot side name.
+
+    Args:
+        side: Candidate side name.
+
+    Returns:
+        The side, ``"left"`` or ``"right"``.
+
+    Raises:
+        UnknownSideError: If it is anything else.
+    """
+    if side not in SIDES:
+        raise UnknownSideError(f"unknown foot side {side!r}; valid sides are {list(SIDES)}")
+    return str(side)
+
+
+def ground_configuration(model: pin.Model, q: np.ndarray, sole_frame_ids: tuple[int, int]) -> None:
+    """Shift the free-flyer height of ``q`` in place so the soles' mean height is ``z = 0``.
+
+    Args:
+        model: Free-flyer pinocchio model.
+        q: (nq,) configuration; ``q[2]`` (base z [m]) is modified.
+        sole_frame_ids: Frame ids of the two sole frames.
+    """
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    heights = [data.oMf[i].translation[2] for i in sole_frame_ids]
+    q[2] -= float(np.mean(heights))
+
+
+class Robot:
+    """A floating-base humanoid: pinocchio models plus the names and figures around them.
+
+    Attributes are read-only; :meth:`half_sitting` returns a fresh copy on each call.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        model: pin.Model,
+        visual_model: pin.GeometryModel,
+        collision_model: pin.GeometryModel,
+        frames: RobotFrames,
+        sole_bounds: SoleBounds,
+        ankle_to_sole_height: float,
+        half_sitting: np.ndarray,
+    ) -> None:
+        """Bundle a loaded robot.
+
+        Args:
+            name: Registry name of the robot, e.g. ``"hrp2"``.
+            model: Pinocchio model whose first joint is a free flyer.
+            visual_model: Visual geometry (coloured primitives or meshes).
+            collision_model: Collision geometry with its collision pairs.
+            frames: Names of the operational frames; every non-``None`` name must exist.
+            sole_bounds: Left-foot sole rectangle (the right one is mirrored).
+            ankle_to_sole_height: Vertical distance from the ankle frame to the sole [m].
+            half_sitting: (nq,) reference configuration with the soles on ``z = 0``.
+
+        Raises:
+            RobotError: If the model has no free flyer, a frame is missing or
+                ``half_sitting`` has the wrong size or non-finite entries.
+        """
+        if model.njoints < 2 or model.joints[1].shortname() != "JointModelFreeFlyer":
+            raise RobotError(
+                f"robot {name!r}: the first joint must be a free flyer (build the model with "
+                "pin.JointModelFreeFlyer() as root joint)"
+            )
+        q_ref = np.array(half_sitting, dtype=float)
+        if q_ref.shape != (model.nq,) or not np.all(np.isfinite(q_ref)):
+            raise RobotError(
+                f"robot {name!r}: half_sitting must be a finite ({model.nq},) vector, got shape "
+                f"{q_ref.shape}"
+            )
+        if not (np.isfinite(ankle_to_sole_height) and ankle_to_sole_height > 0.0):
+            raise RobotError(
+                f"robot {name!r}: ankle_to_sole_height must be positive [m], got "
+                f"{ankle_to_sole_height}"
+            )
+        self._name = name
+        self._model = model
+        self._visual_model = visual_model
+        self._collision_model = collision_model
+        self._frames = frames
+        self._sole_bounds = sole_bounds
+        self._ankle_to_sole_height = float(ankle_to_sole_height)
+        self._half_sitting = q_ref
+        self._half_sitting.setflags(write=False)
+        for frame_name in frames.names():
+            self.frame_id(frame_name)
+        self._mass = float(sum(inertia.mass for inertia in model.inertias))
+
+    @property
+    def name(self) -> str:
+        """Registry name of the robot."""
+        return self._name
+
+    @property
+    def model(self) -> pin.Model:
+        """Pinocchio model (free-flyer root joint)."""
+        return self._model
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry model, usable by ``pin.visualize.MeshcatVisualizer``."""
+        return self._visual_model
+
+    @property
+    def collision_model(self) -> pin.GeometryModel:
+        """Collision geometry model with its collision pairs (adjacent links excluded)."""
+        return self._collision_model
+
+    @property
+    def frames(self) -> RobotFrames:
+        """Names of the operational frames."""
+        return self._frames
+
+    @property
+    def ankle_to_sole_height(self) -> float:
+        """Vertical distance from the ankle frame down to the sole [m]."""
+        return self._ankle_to_sole_height
+
+    @property
+    def mass(self) -> float:
+        """Total mass of the model [kg]."""
+        return self._mass
+
+    @property
+    def nq(self) -> int:
+        """Configuration size (7 free-flyer entries + actuated joints)."""
+        return int(self._model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Velocity size (6 free-flyer entries + actuated joints)."""
+        return int(self._model.nv)
+
+    def half_sitting(self) -> np.ndarray:
+        """Return the half-sitting configuration, soles flat on ``z = 0``.
+
+        Returns:
+            (nq,) configuration: base position [m], base quaternion (x, y, z, w), joints [rad].
+            A fresh, writable copy on every call.
+        """
+        return self._half_sitting.copy()
+
+    def frame_id(self, name: str) -> int:
+        """Return the index of a frame in ``model.frames``.
+
+        Args:
+            name: Frame name.
+
+        Returns:
+            The frame index.
+
+        Raises:
+            UnknownFrameError: If the model has no frame of that name; lists the valid ones.
+        """
+        if not isinstance(name, str) or not self._model.existFrame(name):
+            valid = sorted({frame.name for frame in self._model.frames})
+            raise UnknownFrameError(
+                f"robot {self._name!r} has no frame {name!r}; valid frame names are {valid}"
+            )
+        return int(self._model.getFrameId(name))
+
+    def sole_polygon(self, side: str) -> np.ndarray:
+        """Return the support polygon of one sole.
+
+        Args:
+            side: ``"left"`` or ``"right"``.
+
+        Returns:
+            (4, 2) counter-clockwise vertices (x, y) in the sole frame [m].
+
+        Raises:
+            UnknownSideError: If ``side`` is not ``"left"`` or ``"right"``.
+        """
+        return self._sole_bounds.polygon(side)
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot(name={self._name!r}, nq={self.nq}, nv={self.nv}, mass={self._mass:.3f} kg, "
+            f"{self._collision_model.ngeoms} collision geometries)"
+        )

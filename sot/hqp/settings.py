@@ -1,0 +1,60 @@
+"""Numerical parameters of the lexicographic QP solver, gathered in one documented dataclass."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class HQPSettings:
+    """Tolerances and regularization of :mod:`sot.hqp`.
+
+    All quantities are dimensionless unless stated: they apply to the *weighted* task rows, in the
+    units of the rows themselves (e.g. [m/s] for a velocity task, [rad/s] for a joint velocity).
+
+    Attributes:
+        regularization: Relative Tikhonov weight ``rho`` of the min-norm term in the QP cascades:
+            level k minimises ``f_k(x) + rho * s_k * ||x||^2`` with ``s_k`` the largest squared row
+            norm of the level (at least 1). Must lie in ``(0, 1e-6]``.
+        rank_tol: Relative singular-value threshold below which a direction of an equality task
+            (or of the frozen equalities) is treated as rank-deficient.
+        feasibility_tol: Absolute slack [row units] tolerated on hard bounds and frozen constraints
+            when checking what a backend returns; the returned ``x`` is then clipped to the bounds.
+        freeze_tol: Absolute widening [row units] of the relaxed inequality bounds frozen for lower
+            levels, which keeps the cascade QPs strictly feasible despite round-off.
+        satisfied_tol: A level whose largest residual or violation is at most this [row units] is
+            reported ``SATISFIED``; otherwise it is ``CONFLICTING`` (best effort).
+        active_tol: An inequality row whose value is within this [row units] of a finite bound, or
+            outside its interval, is reported active.
+        qp_eps_abs: Absolute accuracy asked of iterative QP backends (proxqp).
+        qp_max_iter: Iteration cap of the QP backends.
+    """
+
+    regularization: float = 1e-11
+    rank_tol: float = 1e-9
+    feasibility_tol: float = 1e-6
+    freeze_tol: float = 1e-9
+    satisfied_tol: float = 1e-7
+    active_tol: float = 1e-7
+    qp_eps_abs: float = 1e-9
+    qp_max_iter: int = 10_000
+
+    def __post_init__(self) -> None:
+        """Check that every tolerance is positive and the regularization small enough."""
+        if not 0.0 < self.regularization <= 1e-6:
+            raise ValueError(
+                f"HQPSettings.regularization={self.regularization!r} must lie in (0, 1e-6]"
+            )
+        for name in (
+            "rank_tol",
+            "feasibility_tol",
+            "freeze_tol",
+            "satisfied_tol",
+            "active_tol",
+            "qp_eps_abs",
+        ):
+            value = getattr(self, name)
+            if not value > 0.0:
+                raise ValueError(f"HQPSettings.{name}={value!r} must be > 0")
+        if self.qp_max_iter < 1:
+            raise ValueError(f"HQPSettings.qp_max_iter={self.qp_max_iter!r} must be >= 1")

@@ -1,0 +1,166 @@
+"""Results of a lexicographic solve: per-level residuals, violations, active sets and statuses."""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from sot.hqp.level import Level
+from sot.hqp.settings import HQPSettings
+
+
+class SolveStatus(enum.Enum):
+    """Outcome of a whole solve.
+
+    OPTIMAL: every level was solved and is satisfied. DEGRADED: ``x`` is a finite best effort
+    within the hard bounds, but some level is conflicting (its task cannot be met given higher
+    priorities and bounds) or a backend failed on it (see the level's status and message).
+    FAILED: no level could be solved; ``x`` only satisfies the hard bounds.
+    """
+
+    OPTIMAL = "optimal"
+    DEGRADED = "degraded"
+    FAILED = "failed"
+
+
+class LevelStatus(enum.Enum):
+    """Outcome of one level.
+
+    SATISFIED: lexicographic optimum with zero violation (within ``satisfied_tol``).
+    CONFLICTING: lexicographic optimum reached but the violation is positive: the level is
+    infeasible given higher levels and bounds, ``x`` minimises its squared violation.
+    FAILED: the backend could not solve this level; ``x`` keeps the higher levels' optimum.
+    """
+
+    SATISFIED = "satisfied"
+    CONFLICTING = "conflicting"
+    FAILED = "failed"
+
+
+@dataclass(frozen=True)
+class LevelResult:
+    """Evaluation of one level at the returned ``x``.
+
+    Attributes:
+        name: The level's name.
+        eq_residual: (m,) ``A x - b`` (unweighted, in the rows' units).
+        ineq_violation: (p,) distance of ``C x`` outside ``[lower, upper]`` (>= 0, unweighted).
+        active: (p,) True where ``C x`` is on a bound (within ``active_tol``) or outside it.
+        cost: Weighted squared violation ``sum w r^2 + sum w v^2``.
+        status: :class:`LevelStatus`.
+        message: Why the level is not satisfied, empty otherwise.
+    """
+
+    name: str
+    eq_residual: np.ndarray
+    ineq_violation: np.ndarray
+    active: np.ndarray
+    cost: float
+    status: LevelStatus
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class HQPSolution:
+    """A lexicographic solution.
+
+    Attributes:
+        x: (n,) solution, always finite and within the hard bounds.
+        status: :class:`SolveStatus`.
+        levels: One :class:`LevelResult` per input level, same order.
+        backend: Name of the backend that produced ``x`` (``"a->b"`` when a fallback ran).
+        iterations: Total iterations reported by the backend(s), or ``None`` if unavailable.
+        solve_time_s: Measured wall time of the solve [s], validation included.
+    """
+
+    x: np.ndarray
+    status: SolveStatus
+    levels: tuple[LevelResult, ...]
+    backend: str
+    iterations: int | None
+    solve_time_s: float
+
+    @property
+    def solved(self) -> bool:
+        """True if every level reached its lexicographic optimum (satisfied or conflicting)."""
+        return all(level.status is not LevelStatus.FAILED for level in self.levels)
+
+    @property
+    def costs(self) -> np.ndarray:
+        """(K,) weighted cost of each level."""
+        return np.array([level.cost for level in self.levels])
+
+
+def evaluate_level(
+    level: Level,
+    x: np.ndarray,
+    settings: HQPSettings,
+    failed_message: str | None = None,
+) -> LevelResult:
+    """Residuals, violations, active set, cost and status of ``level`` at ``x``.
+
+    Args:
+        level: The level as given by the caller (unweighted rows).
+        x: (n,) point.
+        settings: Tolerances (``satisfied_tol``, ``active_tol``).
+        failed_message: If not ``None``, the backend failed on this level and this says why.
+
+    Returns:
+        The :class:`LevelResult`.
+    """
+    m = level.n_eq
+    if level.is_empty:
+        residual = np.zeros(0)
+        value = np.zeros(0)
+    else:
+        residual = level.A @ x - level.b
+        value = level.C @ x
+    lo, up = level.lower, level.upper
+    violation = np.maximum(lo - value, 0.0) + np.maximum(value - up, 0.0)
+    tol = settings.active_tol
+    active = (value <= lo + tol) | (value >= up - tol)
+    w = level.weights
+    cost = float(w[:m] @ residual**2 + w[m:] @ violation**2)
+    worst = float(max(np.abs(residual).max(initial=0.0), violation.max(initial=0.0)))
+    if failed_message is not None:
+        status, message = LevelStatus.FAILED, failed_message
+    elif worst <= settings.satisfied_tol:
+        status, message = LevelStatus.SATISFIED, ""
+    else:
+        status = LevelStatus.CONFLICTING
+        message = (
+            f"level {level.name!r} cannot be met given higher priorities and hard bounds: "
+            f"largest residual/violation {worst:.3g}, best-effort least squares"
+        )
+    for array in (residual, violation, active):
+        array.setflags(write=False)
+    return LevelResult(
+        name=level.name,
+        eq_residual=residual,
+        ineq_violation=violation,
+        active=active,
+        cost=cost,
+        status=status,
+        message=message,
+    )
+
+
+def overall_status(results: Sequence[LevelResult], fallback_used: bool) -> SolveStatus:
+    """Combine level statuses into a :class:`SolveStatus`.
+
+    Args:
+        results: Level results.
+        fallback_used: True if the primary backend failed and another one produced ``x``.
+
+    Returns:
+        FAILED if every (non-empty) level failed, OPTIMAL if all are satisfied and no fallback
+        ran, DEGRADED otherwise.
+    """
+    if results and all(r.status is LevelStatus.FAILED for r in results):
+        return SolveStatus.FAILED
+    if fallback_used or any(r.status is not LevelStatus.SATISFIED for r in results):
+        return SolveStatus.DEGRADED
+    return SolveStatus.OPTIMAL

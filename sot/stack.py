@@ -1,0 +1,305 @@
+"""The task stack: tasks grouped in strict-priority levels, turned into a hierarchical QP.
+
+A :class:`Stack` owns a :class:`~tasks.kinematics.Kinematics` and one long-lived
+:class:`~sot.hqp.HQPSolver` (its workspaces stay warm between ticks). Each tick:
+
+1. :meth:`Stack.build` runs the kinematics once and turns every task into QP rows, in the
+   velocity unknown v (nv,): an equality task gives ``√w J v = √w (ė* − λ e)``, an inequality
+   task ``λ (e_min − e) ≤ J v ≤ λ (e_max − e)``, and the limits give hard bounds on v. It returns a
+   :class:`StackProblem` (inspectable, solvable by any backend).
+2. :meth:`Stack.solve` solves it lexicographically, checks the result, and returns v. The full
+   :class:`StackSolution` (per-level costs, per-task errors, status) is kept in ``stack.last``.
+
+Levels are strict: level 0 is never degraded by level 1, and so on. Within a level, tasks trade
+off by their weights. The stack can be edited at run time with :meth:`push`, :meth:`remove` and
+:meth:`move`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from sot.errors import NonFiniteError, StackError
+from sot.hqp import HQPSolution, HQPSolver, Level, SolveStatus
+from sot.validation import as_finite_array
+from tasks.base import EqualityTask, InequalityTask, Task
+from tasks.kinematics import Kinematics
+from tasks.limits import Limit
+
+
+@dataclass(frozen=True)
+class TaskSlot:
+    """Where a task's rows sit in the QP.
+
+    Attributes:
+        task: The task.
+        level: Its priority level (0 = highest).
+        rows: Row slice of its equality (or inequality) rows inside the level.
+        equality: True for equality rows (A, b), False for inequality rows (C, bounds).
+    """
+
+    task: Task
+    level: int
+    rows: slice
+    equality: bool
+
+
+@dataclass(frozen=True)
+class StackProblem:
+    """A hierarchical QP built from a stack at one configuration.
+
+    Attributes:
+        levels: One :class:`~sot.hqp.Level` per priority level.
+        lower: Hard lower bounds on v (nv,).
+        upper: Hard upper bounds on v (nv,).
+        slots: Where each task's rows sit.
+        errors: Task errors e at the configuration, by task name.
+        dt: Control period the problem was built for [s].
+    """
+
+    levels: list[Level]
+    lower: np.ndarray
+    upper: np.ndarray
+    slots: list[TaskSlot]
+    errors: dict[str, np.ndarray]
+    dt: float
+
+
+@dataclass(frozen=True)
+class StackSolution:
+    """The result of one stack tick.
+
+    Attributes:
+        v: Generalized velocity (nv,) [m/s, rad/s]; zero if the solver failed.
+        problem: The problem that was solved.
+        hqp: The raw hierarchical solution (per-level costs, active sets, statuses).
+        status: The solve status (OPTIMAL, DEGRADED or FAILED).
+    """
+
+    v: np.ndarray
+    problem: StackProblem
+    hqp: HQPSolution
+    status: SolveStatus
+
+    def task_error(self, name: str) -> np.ndarray:
+        """Error of a task at the configuration the problem was built at."""
+        return self.problem.errors[name]
+
+
+class Stack:
+    """A strict-priority stack of tasks for differential inverse kinematics.
+
+    Args:
+        model: The pinocchio model (free-flyer or fixed base).
+        levels: Tasks per level, highest priority first, e.g.
+            ``[[left_contact, right_contact], [com], [waist, gaze], [posture]]``.
+        limits: Hard limits on v (joint position and velocity limits).
+        backend: HQP backend name (see :func:`sot.hqp.solve`).
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        levels: Sequence[Sequence[Task]] = (),
+        limits: Sequence[Limit] = (),
+        backend: str = "auto",
+    ) -> None:
+        self.model = model
+        self.kinematics = Kinematics(model)
+        self.solver = HQPSolver(model.nv, backend=backend)
+        self._levels: list[list[Task]] = []
+        self.limits: list[Limit] = []
+        for index, level in enumerate(levels):
+            for task in level:
+                self.push(task, index)
+        for limit in limits:
+            self.add_limit(limit)
+        self.last: StackSolution | None = None
+
+    # --- composition -------------------------------------------------------------------------
+    @property
+    def levels(self) -> tuple[tuple[Task, ...], ...]:
+        """The tasks per level, highest priority first."""
+        return tuple(tuple(level) for level in self._levels)
+
+    @property
+    def tasks(self) -> list[Task]:
+        """Every task, in priority order."""
+        return [task for level in self._levels for task in level]
+
+    def task(self, name: str) -> Task:
+        """The task called ``name``.
+
+        Raises:
+            StackError: If there is none; the message lists the task names.
+        """
+        for task in self.tasks:
+            if task.name == name:
+                return task
+        names = ", ".join(t.name for t in self.tasks) or "(none)"
+        raise StackError(f"no task named {name!r} in the stack; tasks: {names}")
+
+    def level_of(self, task: Task | str) -> int:
+        """Priority level of a task (by object or name)."""
+        target = self.task(task) if isinstance(task, str) else task
+        for index, level in enumerate(self._levels):
+            if any(t is target for t in level):
+                return index
+        raise StackError(f"task {target.name!r} is not in the stack")
+
+    def push(self, task: Task, level: int) -> None:
+        """Add a task at ``level`` (0 ≤ level ≤ number of levels; the last value appends one).
+
+        Raises:
+            StackError: On a duplicate name or a bad level index.
+            UnknownFrameError: If the task names a frame the model lacks.
+        """
+        if not isinstance(task, Task):
+            raise StackError(f"expected a Task, got {type(task).__name__}")
+        if any(t.name == task.name for t in self.tasks):
+            raise StackError(f"a task named {task.name!r} is already in the stack")
+        if not 0 <= level <= len(self._levels):
+            raise StackError(
+                f"level {level} out of range: the stack has {len(self._levels)} levels, "
+                f"use 0..{len(self._levels)} (the last value appends a level)"
+            )
+        task.bind(self.model)
+        if level == len(self._levels):
+            self._levels.append([])
+        self._levels[level].append(task)
+
+    def remove(self, task: Task | str) -> Task:
+        """Remove a task (by object or name); empty levels are dropped. Returns the task."""
+        target = self.task(task) if isinstance(task, str) else task
+        index = self.level_of(target)
+        self._levels[index] = [t for t in self._levels[index] if t is not target]
+        if not self._levels[index]:
+            del self._levels[index]
+        return target
+
+    def move(self, task: Task | str, level: int) -> None:
+        """Move a task to another level (indices as in :meth:`push`, after removal)."""
+        target = self.remove(task)
+        self.push(target, min(level, len(self._levels)))
+
+    def add_limit(self, limit: Limit) -> None:
+        """Add a hard limit on v."""
+        if not isinstance(limit, Limit):
+            raise StackError(f"expected a Limit, got {type(limit).__name__}")
+        limit.bind(self.model)
+        self.limits.append(limit)
+
+    # --- one tick ----------------------------------------------------------------------------
+    def build(self, q: np.ndarray, dt: float) -> StackProblem:
+        """Build the hierarchical QP at configuration q (nq,) for period dt [s].
+
+        The built-in limits always admit v = 0 (a joint outside its range may only move back),
+        so their bounds never cross; bounds from custom limits that cross make the solve raise
+        :class:`~sot.errors.InfeasibleBoundsError`.
+
+        Raises:
+            ShapeError, NonFiniteError: On a bad q or a task producing non-finite rows.
+            StackError: On a non-positive dt.
+        """
+        if not (math.isfinite(dt) and dt > 0):
+            raise StackError(f"dt must be finite and > 0 [s], got {dt}")
+        kinematics = self.kinematics
+        kinematics.update(q)
+        nv = self.model.nv
+        levels: list[Level] = []
+        slots: list[TaskSlot] = []
+        errors: dict[str, np.ndarray] = {}
+        for index, level in enumerate(self._levels):
+            eq_rows, eq_rhs, in_rows, in_lower, in_upper = [], [], [], [], []
+            n_eq = n_in = 0
+            for task in level:
+                error = task.compute_error(kinematics)
+                jacobian = task.compute_jacobian(kinematics)
+                errors[task.name] = error
+                if isinstance(task, InequalityTask):
+                    low, high = task.velocity_bounds(error, dt)
+                    in_rows.append(jacobian)
+                    in_lower.append(low)
+                    in_upper.append(high)
+                    slots.append(TaskSlot(task, index, slice(n_in, n_in + task.dim), False))
+                    n_in += task.dim
+                elif isinstance(task, EqualityTask):
+                    scale = math.sqrt(task.weight)
+                    eq_rows.append(scale * jacobian)
+                    eq_rhs.append(scale * task.velocity_target(error, kinematics))
+                    slots.append(TaskSlot(task, index, slice(n_eq, n_eq + task.dim), True))
+                    n_eq += task.dim
+                else:
+                    raise StackError(
+                        f"task {task.name!r} is neither an EqualityTask nor an InequalityTask"
+                    )
+            A = np.vstack(eq_rows) if eq_rows else None
+            b = np.concatenate(eq_rhs) if eq_rhs else None
+            C = np.vstack(in_rows) if in_rows else None
+            lo = np.concatenate(in_lower) if in_lower else None
+            hi = np.concatenate(in_upper) if in_upper else None
+            for label, array in (("A", A), ("b", b), ("C", C)):
+                if array is not None and not np.all(np.isfinite(array)):
+                    names = ", ".join(t.name for t in level)
+                    raise NonFiniteError(
+                        f"level {index} ({names}): {label} holds non-finite values; "
+                        "check the targets and the configuration"
+                    )
+            name = "+".join(t.name for t in level)
+            levels.append(Level(A=A, b=b, C=C, lower=lo, upper=hi, name=name))
+        lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+        for limit in self.limits:
+            low, high = limit.velocity_bounds(kinematics, dt)
+            np.maximum(lower, low, out=lower)
+            np.minimum(upper, high, out=upper)
+        return StackProblem(levels, lower, upper, slots, errors, dt)
+
+    def solve_problem(self, problem: StackProblem) -> StackSolution:
+        """Solve a built problem with the stack's warm solver, checking the result."""
+        hqp = self.solver.solve(problem.levels, lower=problem.lower, upper=problem.upper)
+        status = hqp.status
+        v = np.asarray(hqp.x, dtype=float)
+        if (
+            status is SolveStatus.FAILED
+            or v.shape != (self.model.nv,)
+            or not np.all(np.isfinite(v))
+        ):
+            status = SolveStatus.FAILED
+            v = np.zeros(self.model.nv)
+        solution = StackSolution(v, problem, hqp, status)
+        self.last = solution
+        return solution
+
+    def solve(self, q: np.ndarray, dt: float) -> np.ndarray:
+        """Velocity v (nv,) that best follows the stack at q for period dt [s].
+
+        Never returns NaN: if the solver fails, v is zero and ``stack.last.status`` is FAILED.
+        """
+        return self.solve_problem(self.build(q, dt)).v
+
+    def integrate(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
+        """Configuration reached from q (nq,) with velocity v (nv,) over dt [s]."""
+        q = as_finite_array(q, "q", (self.model.nq,))
+        v = as_finite_array(v, "v", (self.model.nv,))
+        return pin.integrate(self.model, q, v * dt)
+
+    # --- reporting ---------------------------------------------------------------------------
+    def report(self) -> str:
+        """Per-task error and per-level status of the last solve, as a table."""
+        if self.last is None:
+            return "stack not solved yet"
+        lines = [f"stack status: {self.last.status.name} (backend {self.last.hqp.backend})"]
+        lines.append(f"{'level':>5}  {'task':<24} {'dim':>4} {'|error|':>12} {'level cost':>12}")
+        for slot in self.last.problem.slots:
+            error = np.linalg.norm(self.last.problem.errors[slot.task.name])
+            result = self.last.hqp.levels[slot.level]
+            lines.append(
+                f"{slot.level:>5}  {slot.task.name:<24} {slot.task.dim:>4} {error:>12.3e} "
+                f"{result.cost:>12.3e} {result.status}"
+            )
+        return "\n".join(lines)

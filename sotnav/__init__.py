@@ -1,0 +1,1 @@
+"""sotnav: command-line entry points and end-to-end applications built on the sotnav packages."""

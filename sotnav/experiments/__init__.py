@@ -1,0 +1,1 @@
+"""End-to-end experiments built from the sotnav packages (walk, closed loop, the paper's demo)."""

@@ -1,0 +1,143 @@
+"""Plan, generate and walk a footstep plan with HRP-2 through the stack, and record it.
+
+This is what ``sotnav walk`` runs: footstep planning on the paper's floor, ZMP preview control,
+then kinematic simulation of the whole body at the control rate through the walking stack.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from robots import load_robot
+from sotnav.playback import Overlays, Recording, save_run, write_html
+from sotnav.playback.fileio import write_atomically
+from walking.footstep_plan import FootstepPlan
+from walking.geometry2d import signed_distance_to_polygon_edges
+from walking.pattern import generate_walk
+from walking.scenarios import Scenario, paper_scenario
+from walking.trajectory import SupportPhase, WalkingTrajectory
+from walking.whole_body import TrackingLog, WalkingStack
+
+
+@dataclass(frozen=True)
+class WalkResult:
+    """A planned, generated and tracked walk.
+
+    Attributes:
+        plan: The footsteps.
+        trajectory: The walking pattern (references).
+        log: What the stack did at each tick.
+        plan_s: Wall time of the footstep planning [s].
+        pattern_s: Wall time of the pattern generation [s].
+        track_s: Wall time of the whole-body tracking [s].
+    """
+
+    plan: FootstepPlan
+    trajectory: WalkingTrajectory
+    log: TrackingLog
+    plan_s: float
+    pattern_s: float
+    track_s: float
+
+    @property
+    def steps(self) -> int:
+        """Number of steps (footsteps after the two initial feet)."""
+        return len(self.plan.footsteps) - 2
+
+    def summary(self) -> dict[str, float]:
+        """Headline figures of the walk."""
+        margins = zmp_margins_m(self.trajectory)
+        single = self.trajectory.phase != SupportPhase.DOUBLE
+        return {
+            "steps": float(self.steps),
+            "duration_s": float(self.trajectory.duration_s),
+            "distance_m": float(self.plan.path_length_m),
+            "max_ankle_error_m": self.log.max_ankle_error_m,
+            "com_rms_error_m": self.log.com_rms_error_m,
+            "zmp_margin_min_m": float(margins.min()),
+            "zmp_margin_single_support_min_m": float(margins[single].min()),
+            "tick_median_us": float(np.median(self.log.tick_s) * 1e6),
+            "tick_p90_us": float(np.percentile(self.log.tick_s, 90) * 1e6),
+            "plan_s": self.plan_s,
+            "pattern_s": self.pattern_s,
+            "track_s": self.track_s,
+        }
+
+
+def zmp_margins_m(trajectory: WalkingTrajectory) -> np.ndarray:
+    """Signed distance (N,) of the achieved ZMP inside its support polygon [m] (< 0: outside)."""
+    margins = np.empty(trajectory.n_samples)
+    for index in range(trajectory.n_samples):
+        polygon = trajectory.support_polygon_at(index)
+        margins[index] = signed_distance_to_polygon_edges(
+            trajectory.zmp_m[index][None, :], polygon
+        ).min()
+    return margins
+
+
+def run_walk(
+    goal_xyyaw: tuple[float, float, float] | None = None,
+    scenario: Scenario | None = None,
+    robot_name: str = "hrp2",
+    backend: str = "auto",
+) -> WalkResult:
+    """Plan and walk to ``goal_xyyaw`` (default: the scenario's goal) on the scenario's floor."""
+    scenario = scenario or paper_scenario()
+    goal = scenario.goal_xyyaw if goal_xyyaw is None else goal_xyyaw
+    start = time.perf_counter()
+    from walking.footsteps import plan_footsteps
+
+    plan = plan_footsteps(scenario.start_xyyaw, goal, scenario.obstacles, scenario.parameters)
+    planned = time.perf_counter()
+    trajectory = generate_walk(plan, scenario.parameters)
+    generated = time.perf_counter()
+    robot = load_robot(robot_name)
+    gaze_point = np.array([goal[0] + 1.0, goal[1], 1.0])
+    stack = WalkingStack(robot, gaze_point_world=gaze_point, backend=backend)
+    log = stack.track(trajectory)
+    tracked = time.perf_counter()
+    return WalkResult(
+        plan, trajectory, log, planned - start, generated - planned, tracked - generated
+    )
+
+
+def recording_of(result: WalkResult, robot_name: str = "hrp2", extra_paths=None) -> Recording:
+    """A playback recording of a walk: robot, footsteps, CoM and ZMP traces, planned path."""
+    robot = load_robot(robot_name)
+    trajectory = result.trajectory
+    footsteps = [(f.side, f.x, f.y, f.yaw) for f in result.plan.footsteps]
+    paths = {"planned_left_ankle": trajectory.left_ankle[:, :3, 3]}
+    if extra_paths:
+        paths.update(extra_paths)
+    overlays = Overlays(
+        footsteps=footsteps,
+        sole_offset_m=(0.015, 0.0095),
+        com_m=trajectory.com_m,
+        zmp_m=trajectory.zmp_m,
+        paths=paths,
+    )
+    return Recording(
+        robot.model,
+        robot.visual_model,
+        result.log.time_s,
+        result.log.q,
+        overlays=overlays,
+        robot_name=robot_name,
+    )
+
+
+def write_walk_outputs(result: WalkResult, out_dir: Path, robot_name: str = "hrp2") -> list[Path]:
+    """Write the trajectory (npz), the run (for ``sotnav play``), the HTML and a summary JSON."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [result.trajectory.save(out_dir / "trajectory.npz")]
+    recording = recording_of(result, robot_name)
+    written.append(save_run(out_dir, recording))
+    written.append(write_html(recording, out_dir / "walk.html"))
+    summary = json.dumps(result.summary(), indent=2).encode()
+    written.append(write_atomically(out_dir / "summary.json", lambda f: f.write(summary)))
+    return written

@@ -1,0 +1,56 @@
+"""Centre-of-mass task, on the ground-plane axes (xy) or in 3D (xyz)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sot.validation import as_finite_array
+from tasks.base import EqualityTask
+from tasks.errors import TaskError
+from tasks.kinematics import Kinematics
+
+_AXES = {"xy": np.array([0, 1]), "xyz": np.array([0, 1, 2])}
+
+
+class CoMTask(EqualityTask):
+    """Drive the centre of mass to a target position [m].
+
+    Args:
+        name: Task name.
+        axes: "xy" (ground projection, as for walking) or "xyz".
+        gain: Convergence rate [1/s].
+        weight: Weight inside the level.
+    """
+
+    def __init__(self, name: str = "com", axes: str = "xy", gain=1.0, weight: float = 1.0):
+        super().__init__(name, gain, weight)
+        if axes not in _AXES:
+            raise TaskError(f"task {name!r}: axes must be 'xy' or 'xyz', got {axes!r}")
+        self.axes = axes
+        self.rows = _AXES[axes]
+        self.target_m: np.ndarray | None = None
+        self.target_velocity_m_s = np.zeros(self.rows.size)
+
+    @property
+    def dim(self) -> int:
+        return int(self.rows.size)
+
+    def set_target(self, com_m: np.ndarray, velocity_m_s: np.ndarray | None = None) -> None:
+        """Set the target CoM (dim,) [m] and its velocity (dim,) [m/s] as feed-forward."""
+        self.target_m = as_finite_array(com_m, f"{self.name}.target", (self.dim,))
+        self.target_velocity_m_s = (
+            np.zeros(self.dim)
+            if velocity_m_s is None
+            else as_finite_array(velocity_m_s, f"{self.name}.velocity", (self.dim,))
+        )
+
+    def compute_error(self, kinematics: Kinematics) -> np.ndarray:
+        if self.target_m is None:
+            raise TaskError(f"task {self.name!r} has no target; call set_target() first")
+        return kinematics.com[self.rows] - self.target_m
+
+    def compute_jacobian(self, kinematics: Kinematics) -> np.ndarray:
+        return kinematics.com_jacobian[self.rows]
+
+    def compute_feedforward(self, kinematics: Kinematics) -> np.ndarray:
+        return self.target_velocity_m_s

@@ -1,0 +1,16 @@
+"""Exception tree of the ``tasks`` package (rooted in :class:`sot.errors.SotError`)."""
+
+from __future__ import annotations
+
+from sot.errors import SotError
+
+
+class TaskError(SotError, ValueError):
+    """Base class of every error raised by the ``tasks`` package."""
+
+
+class UnknownFrameError(TaskError, KeyError):
+    """A frame name is not in the model; the message lists the valid ones."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""

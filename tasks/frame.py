@@ -1,0 +1,183 @@
+"""Frame tasks: a frame's pose in the world, with SoT-style axis selection, and contacts.
+
+The error is world-aligned: rows (x, y, z) are ``p − p*`` [m] and rows (roll, pitch, yaw) are the
+world components of ``log3(R R*ᵀ)`` [rad]. An axis selection keeps a subset of the six rows
+(SoT's "selec"), e.g. ``axes=("z", "roll", "pitch")`` for the waist while walking.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from sot.validation import as_finite_array
+from tasks.base import EqualityTask
+from tasks.errors import TaskError
+from tasks.kinematics import Kinematics, resolve_frame
+from tasks.se3 import as_se3, rotation_error_world
+
+AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+def select_axes(axes: Sequence[str] | str, owner: str) -> np.ndarray:
+    """Row indices for axis names; ``"all"``, ``"position"`` and ``"orientation"`` are shortcuts."""
+    shortcuts = {"all": AXES, "position": AXES[:3], "orientation": AXES[3:]}
+    names = shortcuts[axes] if isinstance(axes, str) and axes in shortcuts else axes
+    if isinstance(names, str):
+        names = [names]
+    unknown = [a for a in names if a not in AXES]
+    if unknown or not names:
+        raise TaskError(
+            f"task {owner!r}: unknown axes {unknown or names}; valid axes are {', '.join(AXES)} "
+            "or one of 'all', 'position', 'orientation'"
+        )
+    indices = sorted({AXES.index(a) for a in names})
+    return np.asarray(indices, dtype=int)
+
+
+class FrameTask(EqualityTask):
+    """Drive a frame to a target pose in the world, on selected axes.
+
+    Args:
+        name: Task name.
+        frame: Frame name in the model.
+        axes: Selected rows among x, y, z, roll, pitch, yaw (default all six).
+        gain: Convergence rate [1/s].
+        weight: Weight inside the level.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        frame: str,
+        axes: Sequence[str] | str = "all",
+        gain=1.0,
+        weight: float = 1.0,
+    ) -> None:
+        super().__init__(name, gain, weight)
+        self.frame = frame
+        self.rows = select_axes(axes, name)
+        self.frame_id = -1
+        self.transform_target_to_world: pin.SE3 | None = None
+        self.target_velocity = np.zeros(6)
+        self._target_version = 0  # bumped on every target change; keys the per-tick cache
+        self._cache_key: tuple[int, int, int] | None = None
+        self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] = ()  # type: ignore[assignment]
+
+    @property
+    def dim(self) -> int:
+        return int(self.rows.size)
+
+    def bind(self, model: pin.Model) -> None:
+        super().bind(model)
+        self.frame_id = resolve_frame(model, self.frame)
+
+    def set_target(
+        self,
+        transform_target_to_world: pin.SE3 | np.ndarray,
+        velocity: np.ndarray | None = None,
+    ) -> None:
+        """Set the target pose ``world_M_target`` and its world-aligned velocity (6,).
+
+        Args:
+            transform_target_to_world: Target pose, SE3 or (4, 4).
+            velocity: Reference (linear [m/s], angular [rad/s]) velocity in the world (6,), used
+                as feed-forward; None for a fixed target.
+        """
+        self.transform_target_to_world = as_se3(
+            transform_target_to_world, f"{self.name}.transform_target_to_world"
+        )
+        self._target_version += 1
+        self.target_velocity = (
+            np.zeros(6)
+            if velocity is None
+            else as_finite_array(velocity, f"{self.name}.velocity", (6,))
+        )
+
+    def _target(self, kinematics: Kinematics) -> pin.SE3:
+        if self.transform_target_to_world is None:
+            raise TaskError(f"task {self.name!r} has no target; call set_target() first")
+        return self.transform_target_to_world
+
+    def _full_error(self, kinematics: Kinematics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Six-row error and rotation rate maps, computed once per kinematics update."""
+        key = (id(kinematics), kinematics.stamp, self._target_version)
+        if self._cache_key == key:
+            return self._cache
+        current = kinematics.frame_placement(self.frame_id)
+        target = self._target(kinematics)
+        rotation_error, rate_map, target_rate_map = rotation_error_world(
+            current.rotation, target.rotation
+        )
+        error = np.empty(6)
+        error[:3] = current.translation - target.translation
+        error[3:] = rotation_error
+        self._cache = (error, rate_map, target_rate_map)
+        self._cache_key = (id(kinematics), kinematics.stamp, self._target_version)
+        return self._cache
+
+    def compute_error(self, kinematics: Kinematics) -> np.ndarray:
+        return self._full_error(kinematics)[0][self.rows]
+
+    def compute_jacobian(self, kinematics: Kinematics) -> np.ndarray:
+        _, rate_map, _ = self._full_error(kinematics)
+        jacobian = kinematics.frame_jacobian(self.frame_id)
+        jacobian[3:] = rate_map @ jacobian[3:]
+        return jacobian[self.rows]
+
+    def compute_feedforward(self, kinematics: Kinematics) -> np.ndarray:
+        """Minus the error rate the moving target induces (m,): (v*, Jlog3(M) ω*)."""
+        if not np.any(self.target_velocity):
+            return np.zeros(self.dim)
+        _, _, target_rate_map = self._full_error(kinematics)
+        rate = np.concatenate(
+            [self.target_velocity[:3], target_rate_map @ self.target_velocity[3:]]
+        )
+        return rate[self.rows]
+
+
+class PositionTask(FrameTask):
+    """A frame task on the position rows (x, y, z) only."""
+
+    def __init__(self, name: str, frame: str, gain=1.0, weight: float = 1.0) -> None:
+        super().__init__(name, frame, "position", gain, weight)
+
+
+class OrientationTask(FrameTask):
+    """A frame task on the orientation rows (roll, pitch, yaw) only."""
+
+    def __init__(self, name: str, frame: str, gain=1.0, weight: float = 1.0) -> None:
+        super().__init__(name, frame, "orientation", gain, weight)
+
+
+class ContactTask(FrameTask):
+    """A stance foot held fixed in the world, 6D.
+
+    The held pose is given, or captured from the current configuration on first use (and again
+    after :meth:`release`).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        frame: str,
+        transform_contact_to_world: pin.SE3 | np.ndarray | None = None,
+        gain=1.0,
+        weight: float = 1.0,
+    ) -> None:
+        super().__init__(name, frame, "all", gain, weight)
+        if transform_contact_to_world is not None:
+            self.set_target(transform_contact_to_world)
+
+    def release(self) -> None:
+        """Forget the held pose; the next use captures the current one."""
+        self.transform_target_to_world = None
+        self._target_version += 1
+
+    def _target(self, kinematics: Kinematics) -> pin.SE3:
+        if self.transform_target_to_world is None:
+            self.transform_target_to_world = pin.SE3(kinematics.frame_placement(self.frame_id))
+            self._target_version += 1
+        return self.transform_target_to_world

@@ -1,0 +1,66 @@
+"""Task gains: constant, or the Stack of Tasks' adaptive gain.
+
+A task's error decays as ``de/dt = -λ(e) e``. The adaptive gain
+``λ(e) = (λ0 − λ∞) exp(−β ‖e‖) + λ∞`` is high near convergence (λ0, for accuracy) and low far from
+it (λ∞, for bounded velocities).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from tasks.errors import TaskError
+
+
+@dataclass(frozen=True)
+class ConstantGain:
+    """A constant convergence rate λ [1/s]."""
+
+    value: float
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.value) and self.value >= 0):
+            raise TaskError(f"gain must be finite and >= 0 [1/s], got {self.value}")
+
+    def __call__(self, error: np.ndarray) -> float:
+        """Gain for the current error (independent of it)."""
+        return self.value
+
+
+@dataclass(frozen=True)
+class AdaptiveGain:
+    """SoT adaptive gain ``λ(e) = (λ0 − λ∞) exp(−β ‖e‖) + λ∞``.
+
+    Attributes:
+        at_zero: λ0, the gain at zero error [1/s].
+        at_infinity: λ∞, the gain for large errors [1/s].
+        slope: β, how fast the gain falls with the error norm [1/error unit].
+    """
+
+    at_zero: float
+    at_infinity: float
+    slope: float
+
+    def __post_init__(self) -> None:
+        for name in ("at_zero", "at_infinity", "slope"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise TaskError(f"AdaptiveGain.{name} must be finite and >= 0, got {value}")
+
+    def __call__(self, error: np.ndarray) -> float:
+        """Gain for the current error."""
+        norm = float(np.linalg.norm(error))
+        return (self.at_zero - self.at_infinity) * math.exp(-self.slope * norm) + self.at_infinity
+
+
+Gain = ConstantGain | AdaptiveGain
+
+
+def as_gain(gain: float | ConstantGain | AdaptiveGain) -> ConstantGain | AdaptiveGain:
+    """Accept a number as a constant gain."""
+    if isinstance(gain, ConstantGain | AdaptiveGain):
+        return gain
+    return ConstantGain(float(gain))

@@ -1,0 +1,91 @@
+"""Posture tasks: actuated joints (all, or a named subset such as the upper body) towards a
+reference configuration."""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from sot.validation import as_finite_array
+from tasks.base import EqualityTask
+from tasks.errors import TaskError
+from tasks.kinematics import Kinematics
+
+
+def floating_base_dofs(model: pin.Model) -> int:
+    """Number of velocity dofs of a free-flyer root (6), or 0 for a fixed-base model."""
+    if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
+        return 6
+    return 0
+
+
+def joint_velocity_indices(model: pin.Model, joints: Sequence[str]) -> np.ndarray:
+    """Velocity indices of named joints.
+
+    Raises:
+        TaskError: If a joint is unknown; the message lists the valid joint names.
+    """
+    names = list(model.names)
+    indices: list[int] = []
+    for joint in joints:
+        if joint not in names:
+            close = difflib.get_close_matches(joint, names, n=3)
+            hint = f" Did you mean {', '.join(close)}?" if close else ""
+            raise TaskError(f"unknown joint {joint!r}.{hint} Valid joints: {', '.join(names[1:])}")
+        joint_model = model.joints[names.index(joint)]
+        indices.extend(range(joint_model.idx_v, joint_model.idx_v + joint_model.nv))
+    return np.asarray(indices, dtype=int)
+
+
+class PostureTask(EqualityTask):
+    """Drive actuated joints to a reference configuration.
+
+    The error is ``difference(q*, q)`` on the selected velocity dofs [rad or m]: every actuated
+    dof by default (the free-flyer base is left free), or those of ``joints``.
+
+    Args:
+        name: Task name.
+        joints: Names of the joints to control, or None for all actuated joints.
+        gain: Convergence rate [1/s].
+        weight: Weight inside the level.
+    """
+
+    def __init__(
+        self,
+        name: str = "posture",
+        joints: Sequence[str] | None = None,
+        gain=1.0,
+        weight: float = 1.0,
+    ) -> None:
+        super().__init__(name, gain, weight)
+        self.joints = None if joints is None else tuple(joints)
+        self.target_q: np.ndarray | None = None
+        self._indices = np.zeros(0, dtype=int)
+        self._jacobian = np.zeros((0, 0))
+
+    @property
+    def dim(self) -> int:
+        return int(self._indices.size)
+
+    def bind(self, model: pin.Model) -> None:
+        super().bind(model)
+        if self.joints is None:
+            self._indices = np.arange(floating_base_dofs(model), model.nv)
+        else:
+            self._indices = joint_velocity_indices(model, self.joints)
+        self._jacobian = np.eye(model.nv)[self._indices]
+
+    def set_target(self, q_target: np.ndarray) -> None:
+        """Set the reference configuration (nq,)."""
+        self.target_q = as_finite_array(q_target, f"{self.name}.target", (self.model.nq,))
+
+    def compute_error(self, kinematics: Kinematics) -> np.ndarray:
+        if self.target_q is None:
+            raise TaskError(f"task {self.name!r} has no target; call set_target() first")
+        return pin.difference(self.model, self.target_q, kinematics.q)[self._indices]
+
+    def compute_jacobian(self, kinematics: Kinematics) -> np.ndarray:
+        return self._jacobian
