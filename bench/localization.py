@@ -21,11 +21,13 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent))
 
+from localization.errors import SlamError  # noqa: E402
 from localization.kitti import KittiSequence  # noqa: E402
 from localization.localizer import StereoLocalizer  # noqa: E402
 from localization.mapping import build_map_from_poses  # noqa: E402
-from localization.presets import kitti_params  # noqa: E402
+from localization.presets import kitti_params, kitti_slam_params  # noqa: E402
 from localization.se3 import invert_transform, make_transform, pose_errors  # noqa: E402
+from localization.slam import build_map_by_slam  # noqa: E402
 
 WIDTH_320 = 320
 
@@ -119,6 +121,41 @@ def run_orb(sequence, scale, images):
     return np.array(errors), np.array(rotations), np.array(times[1:])
 
 
+def run_slam(sequence, images, label):
+    """SLAM map on the even frames; its trajectory error and the odd frames' localization in it."""
+    stereo = sequence.stereo.scaled(images[0][0].shape[1] / sequence.stereo.width)
+    if label == "full":
+        stereo = sequence.stereo
+    scale = stereo.width / sequence.stereo.width
+    start = time.perf_counter()
+    try:
+        slam = build_map_by_slam(
+            ((i, *images[i]) for i in range(0, 51, 2)), stereo, kitti_slam_params(scale)
+        )
+    except SlamError as error:
+        print(f"slam[{label} {stereo.width}x{stereo.height}] on the even frames: {error}")
+        return
+    elapsed = time.perf_counter() - start
+    truth = sequence.poses[slam.frame_ids]
+    trajectory = np.linalg.norm((truth[0] @ slam.poses)[:, :3, 3] - truth[:, :3, 3], axis=1)
+    travelled = np.linalg.norm(np.diff(truth[:, :3, 3], axis=0), axis=1).sum()
+    localizer = StereoLocalizer(slam.prior_map, kitti_params(scale)[1], stereo)
+    errors = []
+    for frame in range(1, 51, 2):
+        result = localizer.localize(*images[frame])
+        truth_in_map = invert_transform(sequence.pose(0)) @ sequence.pose(frame)
+        errors.append(pose_errors(result.transform_camera_to_world, truth_in_map)[0])
+    print(
+        f"slam[{label} {stereo.width}x{stereo.height}]: {len(slam.keyframe_ids)} keyframes, "
+        f"{slam.prior_map.num_points} points, built in {elapsed:.1f} s (bundle adjustment "
+        f"{slam.timings_s['bundle_s']:.1f} s); trajectory error (first pose aligned) median "
+        f"{100 * np.median(trajectory):.1f} cm, max {100 * trajectory.max():.1f} cm over "
+        f"{travelled:.1f} m ({100 * trajectory.max() / travelled:.2f} %); odd frames localized "
+        f"in the SLAM map: median {100 * np.median(errors):.1f} cm, max "
+        f"{100 * np.max(errors):.1f} cm"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     shared = Path(
@@ -149,6 +186,7 @@ def main() -> None:
             f"rate {1 / np.median(times):.1f} Hz"
         )
         figures[f"orb_{label}"] = (np.median(err), 1 / np.median(times))
+        run_slam(sequence, images, label)
     print(f"loc_median_error_m={figures['full'][0]:.4f}")
     print(f"loc_rate_hz_320={figures['320'][1]:.1f}")
     print(f"loc_rate_ratio_vs_opencv_orb={figures['320'][1] / figures['orb_320'][1]:.2f}")

@@ -29,3 +29,7 @@ class ParameterError(LocalizationError, ValueError):
 
 class DatasetError(LocalizationError, ValueError):
     """A dataset folder (KITTI layout) is missing files or holds malformed ones."""
+
+
+class SlamError(LocalizationError, ValueError):
+    """The SLAM map builder lost track (too little texture, too large a motion between frames)."""

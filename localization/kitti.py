@@ -125,6 +125,17 @@ class KittiSequence:
             images.append(image)
         return images[0], images[1]
 
+    def resized_pair(self, frame_id: int, stereo: RectifiedStereo) -> tuple[np.ndarray, np.ndarray]:
+        """The pair of a frame resized (``cv2.INTER_AREA``) to the image size of ``stereo``."""
+        left, right = self.image_pair(frame_id)
+        size = (stereo.width, stereo.height)
+        if size == (left.shape[1], left.shape[0]):
+            return left, right
+        return (
+            cv2.resize(left, size, interpolation=cv2.INTER_AREA),
+            cv2.resize(right, size, interpolation=cv2.INTER_AREA),
+        )
+
     def pose(self, frame_id: int) -> np.ndarray:
         """Ground-truth (4, 4) ``world_M_camera`` of a frame [m]."""
         if self.poses is None:

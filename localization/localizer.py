@@ -20,12 +20,13 @@ from scipy.spatial import cKDTree
 from localization.camera import RectifiedStereo
 from localization.errors import CalibrationError, MapError, ParameterError
 from localization.frame import Frame, FrontendParams, extract_frame
-from localization.matching import MatchParams, match_in_window
-from localization.pose import PoseParams, PoseResult, estimate_pose, refine_pose
+from localization.matching import MatchParams
+from localization.pose import PoseParams, PoseResult
 from localization.prior_map import PriorMap
 from localization.relocalization import RelocalizationParams, relocalize
 from localization.se3 import invert_transform
-from localization.visibility import VisibilityParams, predict_visible_points
+from localization.tracking import TrackResult, track_landmarks
+from localization.visibility import VisibilityParams, nearest_keyframes, predict_visible_points
 from sot.sensors import EstimateStatus
 
 LOST_VARIANCE = 1e6  # [m², rad²] covariance diagonal of a LOST estimate
@@ -41,6 +42,8 @@ class LocalizerParams:
         match: Window matching.
         pose: Robust pose estimation (mode 6dof / 3dof).
         relocalization: Re-localization against keyframes.
+        nearby_keyframes: Keyframes tested when re-localizing near the last pose (the frame after
+            a re-localization, whose motion is unknown, if map tracking fails) [-].
         max_failures: Consecutive frames without a map-based pose before declaring lost [-].
         vo_variance_per_frame: Variance added per VO frame to the pose covariance [m², rad²].
         calibration_tolerance: Relative tolerance of the rig-versus-map calibration check [-].
@@ -51,6 +54,9 @@ class LocalizerParams:
     match: MatchParams = field(default_factory=MatchParams)
     pose: PoseParams = field(default_factory=PoseParams)
     relocalization: RelocalizationParams = field(default_factory=RelocalizationParams)
+    nearby_keyframes: VisibilityParams = field(
+        default_factory=lambda: VisibilityParams(num_keyframes=4, max_view_angle_rad=np.pi / 2)
+    )
     max_failures: int = 100
     vo_variance_per_frame: float = 1e-4
     calibration_tolerance: float = 1e-3
@@ -71,8 +77,8 @@ class LocalizationResult:
         transform_camera_to_world: (4, 4) ``world_M_camera`` (last known pose when LOST).
         covariance: (6, 6) local-frame covariance (x, y, z, rx, ry, rz) [m², rad²].
         num_features: Features detected [-].
-        num_matches: Putative matches used by the final estimate [-].
-        num_inliers: Inliers of the final estimate [-].
+        num_matches: Putative correspondences of the returned estimate [-].
+        num_inliers: Inliers among those correspondences [-].
         rms_px: RMS reprojection error of the inliers [px] (inf when none).
         timings_s: Compute time per stage and in total [s].
         reason: Why the map-based pose failed, if it did.
@@ -143,6 +149,7 @@ class StereoLocalizer:
         self._failures = 0
         self._last_pose: np.ndarray | None = None
         self._velocity = np.eye(4)  # last_M_current of the last motion
+        self._velocity_known = False
         self._previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # VO landmarks
         self._vo_covariance = np.zeros((6, 6))
 
@@ -162,94 +169,58 @@ class StereoLocalizer:
             return None
         return self._last_pose @ self._velocity
 
-    def _track(
-        self,
-        frame: Frame,
-        tree: cKDTree,
-        prediction: np.ndarray,
-        points_world: np.ndarray,
-        descriptors: np.ndarray,
-        uv: np.ndarray,
-    ) -> tuple[PoseResult, int]:
-        """Two-pass window matching + robust pose against given landmarks."""
-        params = self.params
-        point_idx, feature_idx = match_in_window(
-            uv, descriptors, tree, frame.descriptors, params.match.search_radius_px, params.match
-        )
-        first = estimate_pose(
-            points_world[point_idx],
-            frame.uv[feature_idx],
-            frame.points_camera[feature_idx],
-            frame.has_depth[feature_idx],
-            self.stereo,
-            params.pose,
-            prediction,
-        )
-        if not first.success:
-            return first, len(point_idx)
-        pose = first.transform_camera_to_world
-        points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
-        front = points_camera[:, 2] > 0.1
-        index = np.flatnonzero(front)
-        projected = self.stereo.project(points_camera[front])
-        point_idx, feature_idx = match_in_window(
-            projected,
-            descriptors[index],
-            tree,
-            frame.descriptors,
-            params.match.refine_radius_px,
-            params.match,
-        )
-        point_idx = index[point_idx]
-        if len(point_idx) < params.pose.min_inliers:
-            return first, len(point_idx)
-        matched_world, matched_uv = points_world[point_idx], frame.uv[feature_idx]
-        refined, covariance, rms = refine_pose(
-            pose, matched_world, matched_uv, self.stereo, params.pose
-        )
-        camera = (matched_world - refined[:3, 3]) @ refined[:3, :3]
-        error = np.linalg.norm(self.stereo.project(camera) - matched_uv, axis=1)
-        inliers = (error < params.pose.inlier_threshold_px) & (camera[:, 2] > 0.1)
-        if inliers.sum() < max(params.pose.min_inliers, first.inliers.sum() // 2):
-            return first, len(point_idx)
-        refined, covariance, rms = refine_pose(
-            refined, matched_world[inliers], matched_uv[inliers], self.stereo, params.pose
-        )
-        return PoseResult(True, refined, covariance, inliers, rms), len(point_idx)
-
-    def _track_map(
-        self, frame: Frame, tree: cKDTree, prediction: np.ndarray
-    ) -> tuple[PoseResult, int]:
-        indices, uv = predict_visible_points(
+    def _track_map(self, frame: Frame, tree: cKDTree, prediction: np.ndarray) -> TrackResult:
+        indices, _ = predict_visible_points(
             self.map, prediction, self.stereo, self.params.visibility
         )
-        return self._track(
+        return track_landmarks(
             frame,
             tree,
             prediction,
             self.map.points_world[indices],
             self.map.point_descriptors[indices],
-            uv,
+            self.stereo,
+            self.params.match,
+            self.params.pose,
         )
 
-    def _track_previous(
-        self, frame: Frame, tree: cKDTree, prediction: np.ndarray
-    ) -> tuple[PoseResult, int]:
+    def _track_previous(self, frame: Frame, tree: cKDTree, prediction: np.ndarray) -> TrackResult:
         if self._previous is None:
-            return PoseResult(
+            empty = np.zeros(0, dtype=np.int64)
+            refused = PoseResult(
                 False, prediction, np.eye(6), np.zeros(0, bool), np.inf, "no previous frame"
-            ), 0
+            )
+            return TrackResult(refused, 0, 0, empty, empty.copy())
         points_world, descriptors, _ = self._previous
-        camera = (points_world - prediction[:3, 3]) @ prediction[:3, :3]
-        front = camera[:, 2] > 0.1
-        return self._track(
+        return track_landmarks(
             frame,
             tree,
             prediction,
-            points_world[front],
-            descriptors[front],
-            self.stereo.project(camera[front]),
+            points_world,
+            descriptors,
+            self.stereo,
+            self.params.match,
+            self.params.pose,
         )
+
+    def _relocalize(
+        self, frame: Frame, tree: cKDTree, near_pose: np.ndarray | None
+    ) -> tuple[TrackResult | None, str]:
+        """Re-localize (against the keyframes near ``near_pose`` if given), then track the map."""
+        keyframes = None
+        if near_pose is not None:
+            keyframes = nearest_keyframes(self.map, near_pose, self.params.nearby_keyframes)
+        reloc = relocalize(
+            frame, self.map, self.stereo, self.params.relocalization, self.params.pose, keyframes
+        )
+        if not reloc.pose.success:
+            return None, f"re-localization refused: {reloc.pose.reason}"
+        tracked = self._track_map(frame, tree, reloc.pose.transform_camera_to_world)
+        if tracked.pose.success:
+            return tracked, ""
+        inliers = int(reloc.pose.inliers.sum())
+        empty = np.zeros(0, dtype=np.int64)
+        return TrackResult(reloc.pose, len(reloc.pose.inliers), inliers, empty, empty.copy()), ""
 
     def localize(
         self, left: np.ndarray, right: np.ndarray, predicted_pose: np.ndarray | None = None
@@ -276,52 +247,49 @@ class StereoLocalizer:
         timings = dict(frame.timings_s)
         features_done = time.perf_counter()
         prediction = predicted_pose if predicted_pose is not None else self.predicted_pose()
-        status, reason, matches = EstimateStatus.LOST, "", 0
-        result: PoseResult | None = None
+        status, reason = EstimateStatus.LOST, ""
+        result: TrackResult | None = None
         if len(frame) == 0:
             reason = "no feature detected (black or textureless image)"
         elif self._lost or prediction is None:
-            reloc = relocalize(
-                frame, self.map, self.stereo, self.params.relocalization, self.params.pose
-            )
-            if reloc.pose.success:
-                tracked, matches = self._track_map(
-                    frame, tree, reloc.pose.transform_camera_to_world
-                )
-                result = tracked if tracked.success else reloc.pose
-                status = EstimateStatus.RELOCALIZED
-            else:
-                reason = f"re-localization refused: {reloc.pose.reason}"
+            result, reason = self._relocalize(frame, tree, None)
+            status = EstimateStatus.RELOCALIZED
         else:
-            tracked, matches = self._track_map(frame, tree, prediction)
-            if tracked.success:
+            tracked = self._track_map(frame, tree, prediction)
+            if tracked.pose.success:
                 result, status = tracked, EstimateStatus.TRACKING
             else:
-                reason = f"map tracking failed: {tracked.reason}"
-                odometry, matches = self._track_previous(frame, tree, prediction)
-                if odometry.success and self._failures + 1 < self.params.max_failures:
+                reason = f"map tracking failed: {tracked.pose.reason}"
+                if not self._velocity_known and predicted_pose is None:
+                    # motion since the last (re-localized) frame is unknown: the constant-velocity
+                    # prediction is the last pose, so re-localize near it before trusting VO
+                    result, _ = self._relocalize(frame, tree, prediction)
+                    status = EstimateStatus.RELOCALIZED
+            if result is None:
+                odometry = self._track_previous(frame, tree, prediction)
+                if odometry.pose.success and self._failures + 1 < self.params.max_failures:
                     result, status = odometry, EstimateStatus.VO
-                elif odometry.success:
+                elif odometry.pose.success:
                     reason += f"; {self.params.max_failures} frames without the map: lost"
                 else:
-                    reason += f"; visual odometry failed: {odometry.reason}"
+                    reason += f"; visual odometry failed: {odometry.pose.reason}"
         pose_done = time.perf_counter()
         timings["features_s"] = features_done - start
         timings["pose_s"] = pose_done - features_done
-        return self._update(frame, status, result, matches, reason, timings, start)
+        return self._update(frame, status, result, reason, timings, start)
 
     def _update(
         self,
         frame: Frame,
         status: EstimateStatus,
-        result: PoseResult | None,
-        matches: int,
+        tracked: TrackResult | None,
         reason: str,
         timings: dict[str, float],
         start: float,
     ) -> LocalizationResult:
-        if result is None or status is EstimateStatus.LOST:
+        if tracked is None or status is EstimateStatus.LOST:
             self._lost = True
+            self._velocity_known = False
             self._failures += 1
             self._previous = None
             pose = self._last_pose if self._last_pose is not None else np.eye(4)
@@ -331,12 +299,13 @@ class StereoLocalizer:
                 pose.copy(),
                 np.eye(6) * LOST_VARIANCE,
                 len(frame),
-                matches,
+                tracked.num_matches if tracked is not None else 0,
                 0,
                 np.inf,
                 timings,
                 reason,
             )
+        result = tracked.pose
         pose = result.transform_camera_to_world
         covariance = result.covariance
         if status is EstimateStatus.VO:
@@ -350,8 +319,10 @@ class StereoLocalizer:
             self._vo_covariance = np.zeros((6, 6))
         if self._last_pose is not None and not self._lost:
             self._velocity = invert_transform(self._last_pose) @ pose
+            self._velocity_known = True
         else:
             self._velocity = np.eye(4)
+            self._velocity_known = False
         self._last_pose = pose.copy()
         self._lost = False
         depth = frame.has_depth
@@ -363,8 +334,8 @@ class StereoLocalizer:
             pose.copy(),
             covariance,
             len(frame),
-            matches,
-            int(result.inliers.sum()),
+            tracked.num_matches,
+            tracked.num_inliers,
             result.rms_px,
             timings,
             reason,

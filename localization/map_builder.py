@@ -66,9 +66,18 @@ class MapAccumulator:
     obs_descriptor: list[np.ndarray] = field(default_factory=list)
     num_points: int = 0
 
+    def _consolidate(self) -> None:
+        """Merge the per-keyframe chunks into single arrays (done lazily, once per change)."""
+        if len(self.points) > 1:
+            self.points = [np.concatenate(self.points)]
+        if len(self.obs_point) > 1:
+            for name in ("obs_keyframe", "obs_point", "obs_uv", "obs_disparity", "obs_descriptor"):
+                setattr(self, name, [np.concatenate(getattr(self, name))])
+
     def point_array(self) -> np.ndarray:
         """(P, 3) current points [m]."""
-        return np.concatenate(self.points) if self.points else np.zeros((0, 3))
+        self._consolidate()
+        return self.points[0] if self.points else np.zeros((0, 3))
 
     def observation_arrays(self) -> tuple[np.ndarray, ...]:
         """(keyframe, point, uv, disparity, descriptor) of all observations."""
@@ -80,19 +89,31 @@ class MapAccumulator:
                 np.zeros(0),
                 np.zeros((0, DESCRIPTOR_SIZE), np.float32),
             )
+        self._consolidate()
         return (
-            np.concatenate(self.obs_keyframe),
-            np.concatenate(self.obs_point),
-            np.concatenate(self.obs_uv),
-            np.concatenate(self.obs_disparity),
-            np.concatenate(self.obs_descriptor),
+            self.obs_keyframe[0],
+            self.obs_point[0],
+            self.obs_uv[0],
+            self.obs_disparity[0],
+            self.obs_descriptor[0],
         )
 
-    def _consolidate(self) -> None:
-        arrays = self.observation_arrays()
-        self.obs_keyframe, self.obs_point, self.obs_uv = [arrays[0]], [arrays[1]], [arrays[2]]
-        self.obs_disparity, self.obs_descriptor = [arrays[3]], [arrays[4]]
-        self.points = [self.point_array()]
+    def set_estimates(
+        self, keyframes: np.ndarray, poses: np.ndarray, points: np.ndarray, values: np.ndarray
+    ) -> None:
+        """Overwrite some keyframe poses and point positions (e.g. after bundle adjustment).
+
+        Args:
+            keyframes: (F,) keyframe indices.
+            poses: (F, 4, 4) their new ``world_M_camera``.
+            points: (Q,) point indices.
+            values: (Q, 3) their new positions [m].
+        """
+        for keyframe, pose in zip(keyframes, poses, strict=True):
+            self.poses[int(keyframe)] = np.asarray(pose, dtype=float).copy()
+        updated = self.point_array().copy()
+        updated[points] = values
+        self.points = [updated]
 
     def recent_points(self, count: int) -> np.ndarray:
         """Indices of points observed by the last ``count`` keyframes."""
@@ -146,7 +167,6 @@ class MapAccumulator:
         self.obs_uv.append(frame.uv[features])
         self.obs_disparity.append(frame.disparity[features])
         self.obs_descriptor.append(frame.descriptors[features])
-        self._consolidate()
         return len(matched_features)
 
     def stereo_residuals(
@@ -200,9 +220,9 @@ class MapAccumulator:
         good = (np.linalg.norm(residual, axis=1) <= self.params.max_reprojection_px) & (
             pc[:, 2] > 0.1
         )
-        self._drop_observations(good)
+        self.drop_observations(good)
 
-    def _drop_observations(self, keep: np.ndarray) -> None:
+    def drop_observations(self, keep: np.ndarray) -> None:
         """Keep only the given observations; remove points left without any and reindex."""
         keyframe, point, uv, disparity, descriptor = self.observation_arrays()
         keyframe, point, uv = keyframe[keep], point[keep], uv[keep]

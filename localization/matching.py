@@ -88,3 +88,28 @@ def match_in_window(
     _, first = np.unique(feature_index[by_distance], return_index=True)
     keep = by_distance[first]
     return point_index[keep], feature_index[keep]
+
+
+def mutual_matches(
+    descriptors_a: np.ndarray, descriptors_b: np.ndarray, ratio: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mutual nearest neighbours of two unit-descriptor sets that pass Lowe's ratio test.
+
+    Args:
+        descriptors_a: (A, 16) unit descriptors.
+        descriptors_b: (B, 16) unit descriptors.
+        ratio: The best distance must be below ``ratio`` × the second best [-].
+
+    Returns:
+        (index_a, index_b): two (C,) int arrays of one-to-one matches.
+    """
+    similarity = descriptors_a @ descriptors_b.T
+    if similarity.shape[1] < 2 or similarity.shape[0] < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    best_b = np.argmax(similarity, axis=1)
+    best_a = np.argmax(similarity, axis=0)
+    top2 = -np.partition(-similarity, 1, axis=1)[:, :2]
+    distance = np.sqrt(np.maximum(2.0 - 2.0 * top2, 0.0))
+    rows = np.arange(len(descriptors_a))
+    good = (best_a[best_b] == rows) & (distance[:, 0] < ratio * distance[:, 1])
+    return rows[good], best_b[good]

@@ -250,8 +250,6 @@ def _apply(
     if mode == "6dof":
         updated[:3, :3] = transform[:3, :3] @ rotation_from_vector(step[3:])
         updated[:3, 3] = transform[:3, 3] + transform[:3, :3] @ step[:3]
-        u, _, vt = np.linalg.svd(updated[:3, :3])
-        updated[:3, :3] = u @ vt
     else:
         updated[:3, :3] = rotation_about_axis(up, step[2]) @ transform[:3, :3]
         updated[:3, 3] = transform[:3, 3] + basis @ step[:2]
@@ -335,6 +333,9 @@ def refine_pose(
         projector = np.eye(6) - mapping @ np.linalg.pinv(mapping)
         covariance = mapping @ covariance_params @ mapping.T + params.fixed_dof_variance * projector
     covariance = 0.5 * (covariance + covariance.T)
+    u, _, vt = np.linalg.svd(transform[:3, :3])  # products of exact rotations drift ~1e-16/step
+    transform = transform.copy()
+    transform[:3, :3] = u @ vt
     rms = float(np.sqrt(np.mean(residual.reshape(-1, 2) ** 2) * 2.0)) if len(residual) else 0.0
     return transform, covariance, rms
 

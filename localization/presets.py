@@ -8,6 +8,7 @@ from localization.localizer import LocalizerParams
 from localization.map_builder import MappingParams
 from localization.matching import MatchParams
 from localization.pose import PoseParams
+from localization.slam import SlamParams
 from localization.stereo import StereoParams
 
 
@@ -39,3 +40,9 @@ def kitti_params(
     )
     mapping = MappingParams(frontend=frontend, match=match)
     return mapping, LocalizerParams(frontend=frontend, match=match, pose=pose)
+
+
+def kitti_slam_params(scale: float = 1.0) -> SlamParams:
+    """SLAM map-building parameters for KITTI images resized by ``scale`` [-]."""
+    mapping, localizer = kitti_params(scale)
+    return SlamParams(mapping=mapping, pose=localizer.pose)

@@ -18,6 +18,7 @@ import numpy as np
 from localization.camera import RectifiedStereo
 from localization.errors import ParameterError
 from localization.frame import Frame
+from localization.matching import mutual_matches
 from localization.pose import PoseParams, PoseResult, estimate_pose
 from localization.prior_map import PriorMap
 
@@ -64,27 +65,28 @@ class RelocalizationResult:
     inlier_ratio: float
 
 
-def _mutual_matches(a: np.ndarray, b: np.ndarray, ratio: float) -> tuple[np.ndarray, np.ndarray]:
-    similarity = a @ b.T
-    if similarity.shape[1] < 2 or similarity.shape[0] < 2:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    best_b = np.argmax(similarity, axis=1)
-    best_a = np.argmax(similarity, axis=0)
-    top2 = -np.partition(-similarity, 1, axis=1)[:, :2]
-    dist = np.sqrt(np.maximum(2.0 - 2.0 * top2, 0.0))
-    rows = np.arange(len(a))
-    good = (best_a[best_b] == rows) & (dist[:, 0] < ratio * dist[:, 1])
-    return rows[good], best_b[good]
-
-
 def relocalize(
     frame: Frame,
     prior_map: PriorMap,
     stereo: RectifiedStereo,
     params: RelocalizationParams,
     pose_params: PoseParams,
+    keyframes: np.ndarray | None = None,
 ) -> RelocalizationResult:
-    """Find the camera pose of a frame without a prior, from the map's keyframes."""
+    """Find the camera pose of a frame without a prior, from the map's keyframes.
+
+    Args:
+        frame: The frame's features.
+        prior_map: The map.
+        stereo: The rectified rig.
+        params: Re-localization parameters.
+        pose_params: Parameters of the final 2D–3D pose estimate.
+        keyframes: Indices of the keyframes to test (e.g. those near a coarse prior); all
+            keyframes when None.
+
+    Returns:
+        The winning keyframe and the pose (``pose.success`` False with a reason when refused).
+    """
     if len(frame) < params.min_matches:
         reason = f"only {len(frame)} features, need >= {params.min_matches}"
         return RelocalizationResult(
@@ -93,9 +95,11 @@ def relocalize(
             0.0,
         )
     best = (-1, 0.0, np.zeros(0, np.int64), np.zeros(0, np.int64))
-    for keyframe in range(prior_map.num_keyframes):
+    tested = range(prior_map.num_keyframes) if keyframes is None else keyframes
+    for keyframe in tested:
+        keyframe = int(keyframe)
         rows = prior_map.observations(keyframe)
-        frame_idx, obs_idx = _mutual_matches(
+        frame_idx, obs_idx = mutual_matches(
             frame.descriptors, prior_map.observation_descriptor[rows], params.ratio
         )
         if len(frame_idx) < params.min_matches:

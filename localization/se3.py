@@ -43,10 +43,12 @@ def skew(vector: np.ndarray) -> np.ndarray:
 
 def rotation_from_vector(rotation_vector: np.ndarray) -> np.ndarray:
     """Rodrigues' formula: a (3,) rotation vector [rad] to a (3, 3) rotation matrix."""
-    angle = float(np.linalg.norm(rotation_vector))
+    x, y, z = (float(v) for v in rotation_vector)
+    angle = (x * x + y * y + z * z) ** 0.5
+    axis_skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     if angle < 1e-12:
-        return np.eye(3) + skew(rotation_vector)
-    axis_skew = skew(rotation_vector / angle)
+        return np.eye(3) + axis_skew
+    axis_skew /= angle
     return np.eye(3) + np.sin(angle) * axis_skew + (1.0 - np.cos(angle)) * axis_skew @ axis_skew
 
 

@@ -238,20 +238,24 @@ class Stack:
                     raise StackError(
                         f"task {task.name!r} is neither an EqualityTask nor an InequalityTask"
                     )
-            A = np.vstack(eq_rows) if eq_rows else None
-            b = np.concatenate(eq_rhs) if eq_rhs else None
-            C = np.vstack(in_rows) if in_rows else None
-            lo = np.concatenate(in_lower) if in_lower else None
-            hi = np.concatenate(in_upper) if in_upper else None
-            for label, array in (("A", A), ("b", b), ("C", C)):
-                if array is not None and not np.all(np.isfinite(array)):
-                    names = ", ".join(t.name for t in level)
-                    raise NonFiniteError(
-                        f"level {index} ({names}): {label} holds non-finite values; "
-                        "check the targets and the configuration"
-                    )
+            A = np.vstack(eq_rows) if eq_rows else np.zeros((0, nv))
+            b = np.concatenate(eq_rhs) if eq_rhs else np.zeros(0)
+            C = np.vstack(in_rows) if in_rows else np.zeros((0, nv))
+            lo = np.concatenate(in_lower) if in_lower else np.zeros(0)
+            hi = np.concatenate(in_upper) if in_upper else np.zeros(0)
+            # one finiteness check per level (NaN also fails it) instead of one per array
+            if not (
+                np.isfinite(A.sum() + b.sum() + C.sum())
+                and not (np.isnan(lo).any() or np.isnan(hi).any())
+                and np.all(lo <= hi)
+            ):
+                names = ", ".join(t.name for t in level)
+                raise NonFiniteError(
+                    f"level {index} ({names}): the task rows hold non-finite values or crossed "
+                    "bounds; check the targets and the configuration"
+                )
             name = "+".join(t.name for t in level)
-            levels.append(Level(A=A, b=b, C=C, lower=lo, upper=hi, name=name))
+            levels.append(Level.from_checked(A, b, C, lo, hi, name=name))
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
         for limit in self.limits:
             low, high = limit.velocity_bounds(kinematics, dt)

@@ -122,6 +122,7 @@ def pose_velocity_world(transforms: np.ndarray, dt: float) -> np.ndarray:
     angular = rotation_log_batch(np.einsum("nij,nkj->nik", ahead, behind)) / span[:, None]
     return np.hstack([linear, angular])
 
+
 class WalkingStack:
     """The HRP-2 walking stack bound to one robot.
 

@@ -101,7 +101,7 @@ class Level:
             )
         m = A.shape[0]
         if self.weights is None:
-            weights = np.ones(m + p)
+            weights = None
         else:
             weights = as_finite_array(self.weights, f"{where}.weights", (m + p,))
             if np.any(weights <= 0.0):
@@ -118,9 +118,39 @@ class Level:
             ("upper", upper),
             ("weights", weights),
         ):
-            value.setflags(write=False)
+            if value is not None:
+                value.setflags(write=False)
             object.__setattr__(self, attr, value)
         object.__setattr__(self, "n", n)
+
+    @classmethod
+    def from_checked(
+        cls,
+        A: np.ndarray,
+        b: np.ndarray,
+        C: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        name: str = "",
+    ) -> Level:
+        """Build a level from arrays the caller has already checked, skipping validation.
+
+        For hot loops (the stack builds several levels every 5 ms) whose arrays are float64,
+        finite where required, of shapes (m, n), (m,), (p, n), (p,), (p,) with ``lower <=
+        upper``, and unit weights. Anything else must go through the validating constructor.
+        """
+        level = object.__new__(cls)
+        for attr, value in (("A", A), ("b", b), ("C", C), ("lower", lower), ("upper", upper)):
+            object.__setattr__(level, attr, value)
+        object.__setattr__(level, "weights", None)
+        object.__setattr__(level, "name", name)
+        object.__setattr__(level, "n", A.shape[1])
+        return level
+
+    @property
+    def unit_weights(self) -> bool:
+        """True if every row has weight 1 (the weights are then not stored)."""
+        return self.weights is None
 
     @property
     def n_eq(self) -> int:

@@ -130,6 +130,18 @@ def _weighted(level: Level, n: int, index: int) -> WeightedLevel:
             f"(A: ({level.n_eq}, {n}), C: ({level.n_ineq}, {n}))"
         )
     m = level.n_eq
+    if level.unit_weights:
+        kept = np.flatnonzero(np.isfinite(level.lower) | np.isfinite(level.upper))
+        all_kept = kept.size == level.n_ineq
+        return WeightedLevel(
+            A=level.A,
+            b=level.b,
+            C=level.C if all_kept else level.C[kept],
+            lower=level.lower if all_kept else level.lower[kept],
+            upper=level.upper if all_kept else level.upper[kept],
+            kept=kept,
+            name=level.name,
+        )
     root = np.sqrt(level.weights)
     w_eq, w_in = root[:m], root[m:]
     A = level.A.reshape(m, n) * w_eq[:, None]

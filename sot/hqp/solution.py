@@ -15,9 +15,11 @@ from sot.hqp.settings import HQPSettings
 class SolveStatus(enum.Enum):
     """Outcome of a whole solve.
 
-    OPTIMAL: every level was solved and is satisfied. DEGRADED: ``x`` is a finite best effort
-    within the hard bounds, but some level is conflicting (its task cannot be met given higher
-    priorities and bounds) or a backend failed on it (see the level's status and message).
+    OPTIMAL: every level reached its lexicographic optimum. A level may still be CONFLICTING
+    (its tasks cannot be met given the higher priorities and the bounds): that is the optimal
+    answer of a strict hierarchy, reported on the level, not a degradation.
+    DEGRADED: ``x`` is a finite best effort within the hard bounds, but a backend failed on some
+    level (a fallback backend produced ``x``, or the level is FAILED; see its message).
     FAILED: no level could be solved; ``x`` only satisfies the hard bounds.
     """
 
@@ -122,8 +124,11 @@ def evaluate_level(
     violation = np.maximum(lo - value, 0.0) + np.maximum(value - up, 0.0)
     tol = settings.active_tol
     active = (value <= lo + tol) | (value >= up - tol)
-    w = level.weights
-    cost = float(w[:m] @ residual**2 + w[m:] @ violation**2)
+    if level.unit_weights:
+        cost = float(residual @ residual + violation @ violation)
+    else:
+        w = level.weights
+        cost = float(w[:m] @ residual**2 + w[m:] @ violation**2)
     worst = float(max(np.abs(residual).max(initial=0.0), violation.max(initial=0.0)))
     if failed_message is not None:
         status, message = LevelStatus.FAILED, failed_message
@@ -156,11 +161,11 @@ def overall_status(results: Sequence[LevelResult], fallback_used: bool) -> Solve
         fallback_used: True if the primary backend failed and another one produced ``x``.
 
     Returns:
-        FAILED if every (non-empty) level failed, OPTIMAL if all are satisfied and no fallback
-        ran, DEGRADED otherwise.
+        FAILED if every level failed, DEGRADED if a level failed or a fallback ran, OPTIMAL
+        otherwise (satisfied and conflicting levels alike reached their optimum).
     """
     if results and all(r.status is LevelStatus.FAILED for r in results):
         return SolveStatus.FAILED
-    if fallback_used or any(r.status is not LevelStatus.SATISFIED for r in results):
+    if fallback_used or any(r.status is LevelStatus.FAILED for r in results):
         return SolveStatus.DEGRADED
     return SolveStatus.OPTIMAL

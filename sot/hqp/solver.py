@@ -38,11 +38,13 @@ from sot.hqp.problem import build_problem
 from sot.hqp.settings import HQPSettings
 from sot.hqp.solution import HQPSolution, LevelResult, evaluate_level, overall_status
 
+#: Backends tried in order for each name: on a backend failure the next one reruns the solve.
 _CHAINS: dict[str, tuple[str, ...]] = {
-    "auto": ("nullspace", "daqp", "proxsuite"),
-    "daqp": ("daqp", "proxsuite"),
-    "proxsuite": ("proxsuite", "daqp"),
-    "nullspace": ("nullspace", "daqp", "proxsuite"),
+    "auto": ("cascade", "quadprog", "proxsuite"),
+    "cascade": ("cascade", "quadprog", "proxsuite"),
+    "proxsuite": ("proxsuite", "quadprog", "cascade"),
+    "quadprog": ("quadprog", "proxsuite", "cascade"),
+    "daqp": ("daqp", "cascade", "quadprog"),
 }
 
 
@@ -51,7 +53,7 @@ def _chain(backend: str) -> tuple[str, ...]:
     if backend in _CHAINS:
         return _CHAINS[backend]
     if backend.startswith("qpsolvers:"):
-        return (backend, "proxsuite")
+        return (backend, "cascade")
     raise UnknownBackendError(
         f"unknown HQP backend {backend!r}; known: 'auto', "
         + ", ".join(repr(b) for b in BACKEND_NAMES)

@@ -30,10 +30,46 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--goal", type=parse_pose, default=None, help="goal X,Y,YAW [m,m,rad]")
     parser.add_argument("--out", type=Path, default=Path("out/walk"), help="output directory")
     parser.add_argument("--backend", default="auto", help="HQP backend (default: auto)")
+    drift = parser.add_argument_group("execution drift and closed loop (the paper's walk)")
+    drift.add_argument(
+        "--drift", action="store_true", help="walk with ~1 cm/step drift, open vs closed loop"
+    )
+    drift.add_argument("--sensor", choices=("mocap", "none"), default="mocap")
+    drift.add_argument("--seeds", type=int, default=20, help="number of seeds of the sweep")
+    drift.add_argument("--seed", type=int, default=None, help="run this single seed only")
+    drift.add_argument("--ik", action="store_true", help="full stack instead of references")
+    drift.add_argument("--com-mode", choices=("cubic", "lipm"), default="cubic")
     parser.set_defaults(run=run)
 
 
+def run_drift(args: argparse.Namespace) -> int:
+    """``--drift``: open loop against closed loop on the paper's walk."""
+    from sotnav.experiments.closed_loop import paper_walk, plot_sweep, simulate, sweep
+    from walking.correction import CorrectionParameters
+
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    trajectory = paper_walk()
+    correction = CorrectionParameters(com_mode=args.com_mode)
+    if args.seed is not None or args.ik or args.sensor == "none":
+        seed = 0 if args.seed is None else args.seed
+        result = simulate(trajectory, seed, args.sensor, correction=correction, ik=args.ik)
+        label = "closed" if args.sensor == "mocap" else "open"
+        print(f"seed {seed}: {len(result.corrections)} corrections")
+        print(f"{label}_loop_final_error_m={result.final_error_m:.6f}")
+        return 0
+    result = sweep(trajectory, list(range(args.seeds)), correction=correction)
+    print(f"wrote {plot_sweep(result, args.out / 'closed_loop.png')}")
+    for key, value in result.summary().items():
+        print(f"{key:>34} = {value:.6g}")
+    print(f"closed_loop_mean_final_error_m={result.closed_final_m.mean():.6f}")
+    print(f"open_loop_mean_final_error_m={result.open_final_m.mean():.6f}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.drift:
+        return run_drift(args)
     from sotnav.experiments.walk import run_walk, write_walk_outputs
 
     result = run_walk(args.goal, backend=args.backend)

@@ -39,12 +39,13 @@ class RenderParams:
         background_intensity: Grey level where no surface is seen [0..255].
         mip_levels: Number of texture mip levels (1 disables mip-mapping) [-].
         lod_bias: Added to log2 of the texel footprint before choosing the level; negative is
-            sharper (more aliasing), positive blurrier [-].
+            sharper but aliases and snaps edges to the pixel grid (up to ~0.3 px at −0.5),
+            positive is blurrier [-].
     """
 
     background_intensity: int = 0
     mip_levels: int = 6
-    lod_bias: float = -0.5
+    lod_bias: float = 0.0
 
 
 @dataclass(frozen=True)

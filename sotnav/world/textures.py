@@ -1,9 +1,9 @@
 """Texture tiles: grey photographs shipped in scikit-image, image files, or seeded patterns.
 
 Every texture is a square ``TILE_PX × TILE_PX`` uint8 tile that repeats seamlessly in the
-renderer (procedural patterns are exactly periodic; photographs are centre crops, not periodic, so
-their seams show as straight edges, harmless for feature detection). Tiles are built once per process and
-cached in memory (read-only arrays).
+renderer (procedural patterns are exactly periodic; photographs are centre crops, not periodic,
+so their seams show as straight edges, harmless for feature detection). Tiles are built once per
+process and cached in memory (read-only arrays).
 
 scikit-image ships some photographs inside its wheel (brick, gravel, grass, camera, coffee,
 astronaut, ...); they are read straight from the installed package folder, never downloaded.

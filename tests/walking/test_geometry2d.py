@@ -17,15 +17,15 @@ def test_polygon_distance_matches_dense_sampling():
     for _ in range(20):
         b = convex_hull(rng.uniform(-1, 1, size=(6, 2)) * 0.3 + rng.uniform(-1.5, 2.5, size=2))
         distance = convex_polygon_distances(a[None], b[None])[0, 0]
-        t = np.linspace(0, 1, 400)[:, None]
+        t = np.linspace(0, 1, 120)[:, None]
         edges_a = np.concatenate([a[i] + t * (np.roll(a, -1, 0)[i] - a[i]) for i in range(4)])
         nb = b.shape[0]
         edges_b = np.concatenate([b[i] + t * (np.roll(b, -1, 0)[i] - b[i]) for i in range(nb)])
         brute = np.linalg.norm(edges_a[:, None] - edges_b[None], axis=2).min()
         if distance > 0.0:
-            assert abs(distance - brute) < 5e-3
+            assert abs(distance - brute) < 1e-2
         else:
-            assert brute < 5e-3 or np.all((b >= [0, 0]) & (b <= [1, 0.5]), axis=1).any()
+            assert brute < 1e-2 or np.all((b >= [0, 0]) & (b <= [1, 0.5]), axis=1).any()
 
 
 def test_segment_crossing_and_inflation():

@@ -51,12 +51,19 @@ def test_images_are_320x240_uint8_and_depth_matches_plane_geometry():
     assert np.all(view.surface_index == 0)
 
 
-def test_checker_corners_render_within_half_a_pixel_of_their_projection():
+@pytest.mark.parametrize(
+    ("yaw_deg", "pitch_deg", "roll_deg"), [(8, 5, 6), (0, 0, 0), (-20, 12, -3)]
+)
+def test_checker_corners_render_within_half_a_pixel_of_their_projection(
+    yaw_deg, pitch_deg, roll_deg
+):
     world = wall_world(distance_m=1.0)
     renderer = WorldRenderer(world)
     cam = renderer.camera
-    pose = forward_camera_transform([0.0, 0.03, 1.52], math.radians(8), math.radians(5))
-    roll = cv2.Rodrigues(np.array([0.0, 0.0, math.radians(6)]))[0]  # roll about the optical axis
+    pose = forward_camera_transform(
+        [0.0, 0.03, 1.52], math.radians(yaw_deg), math.radians(pitch_deg)
+    )
+    roll = cv2.Rodrigues(np.array([0.0, 0.0, math.radians(roll_deg)]))[0]  # about optical axis
     pose[:3, :3] = pose[:3, :3] @ roll
     image = renderer.render(pose).image
     # Inner checker corners on the wall x = 1: y = 10 − i·SQUARE_M, z = 8 − j·SQUARE_M.
@@ -65,9 +72,13 @@ def test_checker_corners_render_within_half_a_pixel_of_their_projection():
     points = np.stack([np.ones(i.size), y, WALL_TOP_M - j.ravel() * SQUARE_M], 1)
     visible = cam.visibility(points, pose)
     predicted = cam.project(points[visible], pose)
+    # The 7×7 px corner window must hold only this corner: keep squares ≥ 8 px wide in the image.
+    step_u = cam.project(points[visible] + [0.0, -SQUARE_M, 0.0], pose) - predicted
+    step_v = cam.project(points[visible] + [0.0, 0.0, -SQUARE_M], pose) - predicted
+    square_px = np.minimum(np.linalg.norm(step_u, axis=1), np.linalg.norm(step_v, axis=1))
     inner = np.all((predicted > 8) & (predicted < np.array([cam.width - 8, cam.height - 8])), 1)
-    predicted = predicted[inner]
-    assert len(predicted) > 100
+    predicted = predicted[inner & (square_px >= 8.0)]
+    assert len(predicted) > 60
     start = (predicted + np.array([0.4, -0.4])).astype(np.float32).reshape(-1, 1, 2)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 50, 1e-4)
     found = cv2.cornerSubPix(image, start, (3, 3), (-1, -1), criteria).reshape(-1, 2)

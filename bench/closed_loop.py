@@ -1,0 +1,96 @@
+"""Benchmark: the paper's walk (32 steps, 2 m) with ~1 cm/step drift, open vs closed loop.
+
+Runs 20 seeds with the reference-level executor (open loop, and closed loop with the mocap
+plugin), one closed-loop run through the full HRP-2 stack at 200 Hz, both CoM modes of the
+correction (paper's cubic vs LIPM preview response, ZMP margin), and writes the error-vs-time
+plot to out/bench/closed_loop.png. ``--adaptive`` also compares the fixed and the adaptive cap
+(feasibility + self-collision checks) from a large initial error (slow: minutes).
+The last two lines are ``closed_loop_mean_final_error_m=`` and ``open_loop_mean_final_error_m=``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+# Run as a script, this folder comes first on sys.path and bench/walking.py would shadow the
+# ``walking`` package: put the repository root there instead.
+_HERE = Path(__file__).resolve().parent
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
+sys.path.insert(0, str(_HERE.parent))
+
+from sotnav.experiments.closed_loop import (  # noqa: E402
+    paper_walk,
+    plot_sweep,
+    simulate,
+    steps_to_converge,
+    sweep,
+)
+from walking.correction import CorrectionParameters  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--out", type=Path, default=Path("out/bench"))
+    parser.add_argument("--adaptive", action="store_true", help="also run the adaptive cap")
+    args = parser.parse_args()
+    trajectory = paper_walk()
+    print(f"paper walk: {len(trajectory.step_intervals)} steps, {trajectory.duration_s:.2f} s")
+    start = time.perf_counter()
+    result = sweep(trajectory, list(range(args.seeds)))
+    print(f"sweep of {args.seeds} seeds x 2: {time.perf_counter() - start:.1f} s")
+    for key, value in result.summary().items():
+        print(f"{key:>34} = {value:.5g}")
+    print(f"plot: {plot_sweep(result, args.out / 'closed_loop.png')}")
+
+    for mode in ("cubic", "lipm"):
+        run = simulate(trajectory, 0, "mocap", correction=CorrectionParameters(com_mode=mode))
+        margins = run.references.zmp_margins_m()
+        print(
+            f"com_mode={mode}: final error {run.final_error_m:.4f} m, "
+            f"min ZMP margin {margins.min() * 1000:.2f} mm"
+        )
+
+    start = time.perf_counter()
+    ik = simulate(trajectory, 0, "mocap", ik=True)
+    print(
+        f"full-IK closed loop (seed 0, mocap on the camera): final error {ik.final_error_m:.4f} m,"
+        f" {len(ik.corrections)} corrections, failed ticks {ik.failed_ticks}, "
+        f"{time.perf_counter() - start:.1f} s"
+    )
+    if args.adaptive:
+        _adaptive(trajectory)
+    print(f"closed_loop_mean_final_error_m={result.closed_final_m.mean():.6f}")
+    print(f"open_loop_mean_final_error_m={result.open_final_m.mean():.6f}")
+
+
+def _adaptive(trajectory) -> None:
+    from robots import load_robot
+    from walking.closed_loop import ClosedLoopSimulation
+    from walking.feasibility import FeasibilityChecker, adaptive_cap_policy
+    from walking.mocap import MotionCapturePlugin
+    from walking.se2 import se2_from_xyyaw
+
+    offset = se2_from_xyyaw(np.array([0.15, -0.10, 0.1]))
+    checker = FeasibilityChecker(load_robot("hrp2"))
+    for name, policy in (("fixed", None), ("adaptive", adaptive_cap_policy(checker))):
+        start = time.perf_counter()
+        sim = ClosedLoopSimulation(
+            trajectory, seed=0, cap_policy=policy, initial_transform_odom_to_world=offset
+        )
+        sim.attach(MotionCapturePlugin(lambda t, s=sim: s.true_transform("left_ankle", t), seed=0))
+        run = sim.run()
+        print(
+            f"cap={name}: initial error 0.18 m, steps to stay below 3 cm: "
+            f"{steps_to_converge(run, 0.03)}, final {run.final_error_m:.4f} m, "
+            f"{time.perf_counter() - start:.1f} s"
+        )
+
+
+if __name__ == "__main__":
+    main()

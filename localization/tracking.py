@@ -1,0 +1,125 @@
+"""Pose of a frame against known landmarks: two-pass window matching and robust estimation.
+
+Pass one matches the landmarks projected with a predicted pose inside a wide window and runs
+RANSAC + Levenberg–Marquardt (:func:`localization.pose.estimate_pose`). Pass two re-projects every
+landmark with that pose, matches inside a narrow window and refines twice (the second time on the
+inliers of the first). The returned counts always describe the correspondences of the returned
+pose, whichever pass produced it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from localization.camera import RectifiedStereo
+from localization.frame import Frame
+from localization.matching import MatchParams, match_in_window
+from localization.pose import PoseParams, PoseResult, estimate_pose, refine_pose
+
+
+@dataclass(frozen=True)
+class TrackResult:
+    """Outcome of tracking one frame against landmarks.
+
+    Attributes:
+        pose: The pose estimate (``success`` False with a reason when refused).
+        num_matches: Putative correspondences of the returned estimate [-].
+        num_inliers: Inliers among them [-].
+        point_index: (C,) landmark index of each inlier correspondence.
+        feature_index: (C,) frame feature index of each inlier correspondence.
+    """
+
+    pose: PoseResult
+    num_matches: int
+    num_inliers: int
+    point_index: np.ndarray
+    feature_index: np.ndarray
+
+
+def _result(pose: PoseResult, point_idx: np.ndarray, feature_idx: np.ndarray) -> TrackResult:
+    inliers = pose.inliers if len(pose.inliers) == len(point_idx) else np.zeros(0, bool)
+    return TrackResult(
+        pose,
+        len(point_idx),
+        int(inliers.sum()) if pose.success else 0,
+        point_idx[inliers] if len(inliers) else point_idx[:0],
+        feature_idx[inliers] if len(inliers) else feature_idx[:0],
+    )
+
+
+def track_landmarks(
+    frame: Frame,
+    tree: cKDTree,
+    prediction: np.ndarray,
+    points_world: np.ndarray,
+    descriptors: np.ndarray,
+    stereo: RectifiedStereo,
+    match: MatchParams,
+    pose_params: PoseParams,
+) -> TrackResult:
+    """Estimate ``world_M_camera`` of a frame from landmarks and a predicted pose.
+
+    Args:
+        frame: The frame's features and stereo points.
+        tree: k-d tree over ``frame.uv``.
+        prediction: (4, 4) predicted ``world_M_camera``.
+        points_world: (L, 3) landmarks [m].
+        descriptors: (L, 16) landmark descriptors.
+        stereo: The rectified rig.
+        match: Window radii and descriptor thresholds.
+        pose_params: Robust estimation parameters.
+
+    Returns:
+        The estimate of the last pass that succeeded (pass one if pass two is refused).
+    """
+    points_camera = (points_world - prediction[:3, 3]) @ prediction[:3, :3]
+    front = np.flatnonzero(points_camera[:, 2] > 0.1)
+    point_idx, feature_idx = match_in_window(
+        stereo.project(points_camera[front]),
+        descriptors[front],
+        tree,
+        frame.descriptors,
+        match.search_radius_px,
+        match,
+    )
+    point_idx = front[point_idx]
+    first = estimate_pose(
+        points_world[point_idx],
+        frame.uv[feature_idx],
+        frame.points_camera[feature_idx],
+        frame.has_depth[feature_idx],
+        stereo,
+        pose_params,
+        prediction,
+    )
+    first_result = _result(first, point_idx, feature_idx)
+    if not first.success:
+        return first_result
+    pose = first.transform_camera_to_world
+    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
+    front = np.flatnonzero(points_camera[:, 2] > 0.1)
+    point_idx, feature_idx = match_in_window(
+        stereo.project(points_camera[front]),
+        descriptors[front],
+        tree,
+        frame.descriptors,
+        match.refine_radius_px,
+        match,
+    )
+    point_idx = front[point_idx]
+    if len(point_idx) < pose_params.min_inliers:
+        return first_result
+    matched_world, matched_uv = points_world[point_idx], frame.uv[feature_idx]
+    refined, _, _ = refine_pose(pose, matched_world, matched_uv, stereo, pose_params)
+    camera = (matched_world - refined[:3, 3]) @ refined[:3, :3]
+    error_sq = np.sum((stereo.project(camera) - matched_uv) ** 2, axis=1)
+    inliers = (error_sq < pose_params.inlier_threshold_px**2) & (camera[:, 2] > 0.1)
+    if inliers.sum() < max(pose_params.min_inliers, first_result.num_inliers // 2):
+        return first_result
+    refined, covariance, rms = refine_pose(
+        refined, matched_world[inliers], matched_uv[inliers], stereo, pose_params
+    )
+    return _result(PoseResult(True, refined, covariance, inliers, rms), point_idx, feature_idx)

@@ -1,0 +1,279 @@
+"""The reduced lexicographic cascade: one small QP (or none) per level, in the nullspace of the
+equalities frozen so far.
+
+State carried down the levels:
+
+* a point ``x0`` that meets every frozen equality, and an orthonormal basis ``Z`` (n, r) of
+  their common nullspace, so that every candidate is ``x = x0 + Z z``;
+* the hard inequality set: the variable bounds, plus every higher level's inequality rows with
+  their bounds relaxed by that level's optimal violation.
+
+Level k, with weighted equalities ``A x = b`` and inequalities ``l ≤ C x ≤ u``:
+
+1. *Fast path* — the min-norm least-squares solution ``z = (A Z)⁺ (b − A x0)``. If the point it
+   gives meets the hard set and the level's own inequalities, it is optimal (the level's cost
+   reaches its unconstrained minimum with zero inequality violation); no QP is solved.
+2. Otherwise the level QP in ``(z, w)``, with one slack w per inequality row::
+
+       min ½‖A Z z − (b − A x0)‖² + ½‖w‖² + ½ μ ‖x0 + Z z‖²
+       s.t. hard set on x0 + Z z,   l ≤ C (x0 + Z z) − w ≤ u
+
+   solved by a dense sub-solver (daqp, quadprog, proxqp or any qpsolvers backend). The damping
+   μ = ``settings.regularization`` × (largest squared row norm of the level, at least 1) makes
+   the Hessian positive definite; it shifts the level's cost by at most μ‖x‖².
+3. *Freeze* — the optimal residual of ``A x`` is unique, so the level's optimal set is
+   ``A x = A x*`` (``x0 ← x*``, ``Z ← Z · null(A Z)``, by column-pivoted QR with relative
+   rank tolerance ``settings.rank_tol``); its inequality rows join the hard set with bounds
+   relaxed by their violation at x*, widened by ``settings.freeze_tol`` against round-off.
+
+Finally x is the minimum-norm point of the remaining optimal set: the projection
+``x0 − Z Zᵀ x0`` when it meets the hard set, else a last QP.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+from sot.hqp.backends.base import BackendOutput, start_point
+from sot.hqp.backends.subsolvers import SubSolver
+from sot.hqp.problem import Problem, WeightedLevel
+from sot.hqp.settings import HQPSettings
+
+
+class _HardSet:
+    """Hard constraints on x: variable bounds and frozen inequality rows (rows, lower, upper)."""
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray) -> None:
+        self.bound_lower, self.bound_upper = lower, upper
+        self.bounded = np.flatnonzero(np.isfinite(lower) | np.isfinite(upper))
+        self.rows = np.zeros((0, lower.size))
+        self.lower = np.zeros(0)
+        self.upper = np.zeros(0)
+
+    def contains(self, x: np.ndarray, tol: float) -> bool:
+        if np.any(x < self.bound_lower - tol) or np.any(x > self.bound_upper + tol):
+            return False
+        if not self.lower.size:
+            return True
+        value = self.rows @ x
+        return bool(np.all(value >= self.lower - tol) and np.all(value <= self.upper + tol))
+
+    def add(self, rows: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        self.rows = np.vstack([self.rows, rows])
+        self.lower = np.concatenate([self.lower, lower])
+        self.upper = np.concatenate([self.upper, upper])
+
+    def in_reduced(self, x0: np.ndarray, Z: np.ndarray):
+        """The hard set as rows on z for x = x0 + Z z: (rows (h, r), lower (h,), upper (h,))."""
+        b = self.bounded
+        rows = np.vstack([Z[b], self.rows @ Z]) if self.lower.size else Z[b]
+        lower = self.bound_lower[b] - x0[b]
+        upper = self.bound_upper[b] - x0[b]
+        if self.lower.size:
+            value = self.rows @ x0
+            lower = np.concatenate([lower, self.lower - value])
+            upper = np.concatenate([upper, self.upper - value])
+        return rows, lower, upper
+
+
+class _Factor:
+    """Rank-revealing factorization of a level's reduced equality rows M (m, r).
+
+    Column-pivoted QR of Mᵀ (LAPACK dgeqp3): ``Mᵀ P = Q R``. The numerical rank k counts the
+    diagonal entries of R above ``rank_tol`` × max(|R₀₀|, 1); ``Q[:, k:]`` spans null(M) and the
+    minimum-norm least-squares solution of ``M z = rhs`` is ``z = Q_k y`` with y the
+    least-squares solution of ``S ᵀ y = Pᵀ rhs``, S the first k rows of R. Pivoted QR costs a
+    tenth of an SVD at these sizes.
+    """
+
+    def __init__(self, M: np.ndarray, rank_tol: float) -> None:
+        m, r = M.shape
+        packed, pivots, tau, _, info = lapack.dgeqp3(M.T.copy(order="F"))
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dgeqp3 failed with info {info}")
+        reflectors = min(m, r)
+        diagonal = np.abs(packed.diagonal())
+        threshold = rank_tol * max(float(diagonal[0]), 1.0)
+        self.rank = int(np.count_nonzero(diagonal > threshold))
+        if reflectors < r:
+            square = np.zeros((r, r), order="F")
+            square[:, :reflectors] = packed
+            tau = np.concatenate([tau, np.zeros(r - reflectors)])
+        else:
+            square = packed[:, :r]
+        self.Q = lapack.dorgqr(square, tau)[0]
+        self.packed = packed  # R in its upper triangle (reflectors below)
+        self.pivots = pivots - 1  # LAPACK is 1-based
+        self.m = m
+
+    @property
+    def nullspace(self) -> np.ndarray:
+        """Orthonormal basis (r, r − k) of null(M)."""
+        return self.Q[:, self.rank :]
+
+    def min_norm_solution(self, rhs: np.ndarray) -> np.ndarray:
+        """The minimum-norm least-squares solution z (r,) of ``M z = rhs``."""
+        k = self.rank
+        if k == 0:
+            return np.zeros(self.Q.shape[0])
+        permuted = rhs[self.pivots]
+        if self.m == k:  # Sᵀ y = Pᵀ rhs, S = R[:k] upper triangular (dtrtrs reads only it)
+            y, info = lapack.dtrtrs(self.packed[:k, :k], permuted, lower=0, trans=1)
+        else:  # Sᵀ (m, k) has full column rank: least squares
+            S = np.triu(self.packed[:k])
+            solution, info = lapack.dgels(S.T, permuted[:, None])[1:]
+            y = solution[:k, 0]
+        if info != 0:
+            raise np.linalg.LinAlgError(f"triangular/least-squares solve failed ({info})")
+        return self.Q[:, :k] @ y
+
+
+def _polish(H, f, G, lower, upper, y, tol: float) -> np.ndarray:
+    """Refine a QP solution on its active set (one KKT solve); keep it if feasible and better.
+
+    Iterative sub-solvers (proxqp) stop at a KKT residual that can leave the level cost a few
+    1e-6 above its optimum; the equality-constrained QP on the detected active set is exact.
+    """
+    value = G @ y
+    at_lower = np.isfinite(lower) & (value <= lower + tol)
+    at_upper = np.isfinite(upper) & (value >= upper - tol)
+    active = at_lower | at_upper
+    rows = G[active]
+    targets = np.where(at_lower, lower, upper)[active]
+    size, k = H.shape[0], rows.shape[0]
+    kkt = np.zeros((size + k, size + k))
+    kkt[:size, :size] = H
+    kkt[:size, size:] = rows.T
+    kkt[size:, :size] = rows
+    solution = np.linalg.lstsq(kkt, np.concatenate([-f, targets]), rcond=None)[0]
+    polished = solution[:size]
+    value = G @ polished
+    feasible = np.all(value >= lower - tol) and np.all(value <= upper + tol)
+    multipliers = solution[size:]
+    # a valid optimum pushes against its active bounds: λ ≤ 0 at a lower, λ ≥ 0 at an upper
+    signs_ok = np.all(multipliers[at_lower[active] & ~at_upper[active]] <= tol) and np.all(
+        multipliers[at_upper[active] & ~at_lower[active]] >= -tol
+    )
+
+    def cost(v: np.ndarray) -> float:
+        return float(0.5 * v @ H @ v + f @ v)
+
+    if feasible and signs_ok and np.all(np.isfinite(polished)) and cost(polished) <= cost(y):
+        return polished
+    return y
+
+
+class ReducedCascadeBackend:
+    """Lexicographic solve by a cascade of reduced QPs with a least-squares fast path.
+
+    Args:
+        n: Number of variables.
+        settings: Tolerances and regularization.
+        subsolver: The dense QP solver used when the fast path does not apply.
+    """
+
+    def __init__(self, n: int, settings: HQPSettings, subsolver: SubSolver) -> None:
+        self.n = n
+        self.settings = settings
+        self.subsolver = subsolver
+        self.name = f"cascade:{subsolver.name}"
+        self.qp_solves = 0  # how many level QPs the fast path could not avoid (diagnostics)
+
+    def solve(self, problem: Problem) -> BackendOutput:
+        n = problem.n
+        hard = _HardSet(problem.lower, problem.upper)
+        x0 = start_point(problem)
+        Z = np.eye(n)
+        for index, level in enumerate(problem.levels):
+            if level.is_empty:
+                continue
+            if Z.shape[1] == 0 and not level.C.shape[0]:
+                continue  # nothing left to choose: the level's value is already determined
+            result = self._solve_level(index, level, x0, Z, hard)
+            if isinstance(result, str):
+                return BackendOutput(x=x0, failed_level=index, message=result)
+            x0, Z = result
+        x = self._min_norm(x0, Z, hard, len(problem.levels))
+        if isinstance(x, str):
+            return BackendOutput(x=x0, failed_level=None, message=x)
+        return BackendOutput(x=np.clip(x, problem.lower, problem.upper))
+
+    # ---------------------------------------------------------------------------------------
+    def _solve_level(self, index: int, level: WeightedLevel, x0, Z, hard: _HardSet):
+        settings = self.settings
+        A, C = level.A, level.C
+        M = A @ Z
+        rhs = level.b - A @ x0
+        factor = _Factor(M, settings.rank_tol) if M.shape[0] and M.shape[1] else None
+        z = factor.min_norm_solution(rhs) if factor is not None else np.zeros(Z.shape[1])
+        x = x0 + Z @ z
+        tol = settings.freeze_tol
+        own = C @ x if C.shape[0] else None
+        feasible = hard.contains(x, tol) and (
+            own is None
+            or bool(np.all(own >= level.lower - tol) and np.all(own <= level.upper + tol))
+        )
+        if not feasible:
+            solved = self._level_qp(index, level, x0, Z, hard, M, rhs)
+            if isinstance(solved, str):
+                return f"level {index} ({level.name!r}): {solved}"
+            x = solved
+            own = C @ x if C.shape[0] else None
+        # freeze the level's optimum for the levels below
+        if factor is not None:
+            Z = Z @ factor.nullspace
+        if own is not None:
+            relaxed_lower = np.minimum(level.lower, own) - tol
+            relaxed_upper = np.maximum(level.upper, own) + tol
+            hard.add(C, relaxed_lower, relaxed_upper)
+        return x, Z
+
+    def _level_qp(self, index: int, level: WeightedLevel, x0, Z, hard: _HardSet, M, rhs):
+        """Solve the level QP in (z, w); return x or the reason it failed."""
+        self.qp_solves += 1
+        r = Z.shape[1]
+        C = level.C
+        q = C.shape[0]
+        rows_norm = np.concatenate([np.einsum("ij,ij->i", m, m) for m in (level.A, C)])
+        mu = self.settings.regularization * max(1.0, float(rows_norm.max(initial=0.0)))
+        H = np.zeros((r + q, r + q))
+        H[:r, :r] = M.T @ M + mu * np.eye(r)
+        H[r:, r:] = np.eye(q)
+        f = np.zeros(r + q)
+        f[:r] = -(M.T @ rhs) + mu * (Z.T @ x0)
+        hard_rows, hard_lower, hard_upper = hard.in_reduced(x0, Z)
+        G = np.zeros((hard_rows.shape[0] + q, r + q))
+        G[: hard_rows.shape[0], :r] = hard_rows
+        if q:
+            G[hard_rows.shape[0] :, :r] = C @ Z
+            G[hard_rows.shape[0] :, r:] = -np.eye(q)
+            value = C @ x0
+            lower = np.concatenate([hard_lower, level.lower - value])
+            upper = np.concatenate([hard_upper, level.upper - value])
+        else:
+            lower, upper = hard_lower, hard_upper
+        y, message = self.subsolver.solve(H, f, G, lower, upper, key=index)
+        if y is None:
+            return message
+        if getattr(self.subsolver, "iterative", False):
+            y = _polish(H, f, G, lower, upper, y, self.settings.active_tol)
+        x = x0 + Z @ y[:r]
+        if not hard.contains(x, self.settings.feasibility_tol):
+            return f"{self.subsolver.name} answer leaves the hard constraints"
+        return x
+
+    def _min_norm(self, x0, Z, hard: _HardSet, key: int):
+        """Minimum-norm point of {x0 + Z z} within the hard set."""
+        if Z.shape[1] == 0:
+            return x0
+        x = x0 - Z @ (Z.T @ x0)
+        if hard.contains(x, self.settings.freeze_tol):
+            return x
+        r = Z.shape[1]
+        rows, lower, upper = hard.in_reduced(x0, Z)
+        y, message = self.subsolver.solve(np.eye(r), Z.T @ x0, rows, lower, upper, key=key)
+        if y is None:
+            return f"min-norm pass: {message}"
+        x = x0 + Z @ y
+        return x if hard.contains(x, self.settings.feasibility_tol) else x0

@@ -1,0 +1,180 @@
+"""Dense convex QP sub-solvers used by the reduced cascade, behind one small interface.
+
+Each solves ``min ½ yᵀ H y + fᵀ y  s.t.  lower ≤ G y ≤ upper`` (±inf allowed in the bounds, H
+positive definite) and returns ``(y, "")`` or ``(None, reason)``; none raises on a numerical
+failure, and every answer is checked (status, shape, finiteness) before it is returned.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import daqp
+import numpy as np
+import proxsuite
+import qpsolvers
+import quadprog
+
+from sot.hqp.settings import HQPSettings
+
+#: Finite stand-in for ±inf bounds handed to solvers that do not take infinities.
+BIG = 1e20
+#: daqp treats bounds of this magnitude as absent (its DAQP_INF).
+DAQP_INF = 1e30
+
+#: Options passed through qpsolvers: proxqp's defaults (eps_rel 1e-3 style) were not accurate
+#: enough for a cascade here, so it gets the tolerances the proxsuite sub-solver uses.
+TIGHT_OPTIONS: dict[str, dict[str, float]] = {
+    "proxqp": {"eps_abs": 1e-9, "eps_rel": 0.0},
+    "osqp": {"eps_abs": 1e-9, "eps_rel": 0.0, "polish": True},
+}
+
+
+class SubSolver(Protocol):
+    """A dense QP solver; ``key`` names the cascade level, for warm-started workspaces."""
+
+    name: str
+
+    def solve(
+        self,
+        H: np.ndarray,
+        f: np.ndarray,
+        G: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        key: int,
+    ) -> tuple[np.ndarray | None, str]:
+        """Solve the QP; return (y, "") or (None, why it failed)."""
+        ...
+
+
+def _checked(y: object, size: int, solver: str) -> tuple[np.ndarray | None, str]:
+    if y is None:
+        return None, f"{solver} returned no solution"
+    y = np.asarray(y, dtype=float)
+    if y.shape != (size,) or not np.all(np.isfinite(y)):
+        return None, f"{solver} returned a non-finite or mis-shaped solution"
+    return y, ""
+
+
+class DaqpSubSolver:
+    """daqp (dual active set, C): the fastest dense solver measured here for these sizes.
+
+    Its default primal tolerance (1e-6) let frozen inequalities slip by ~1e-7, which lower
+    levels then exploit; it runs with ``primal_tol = settings.freeze_tol``.
+    """
+
+    name = "daqp"
+
+    def __init__(self, settings: HQPSettings) -> None:
+        self.settings = settings
+
+    def solve(self, H, f, G, lower, upper, key):
+        lo = np.where(np.isfinite(lower), lower, -DAQP_INF)
+        up = np.where(np.isfinite(upper), upper, DAQP_INF)
+        try:
+            y, _, flag, _ = daqp.solve(
+                H,
+                f,
+                np.ascontiguousarray(G),
+                up,
+                lo,
+                np.zeros(len(up), dtype=np.int32),
+                primal_tol=self.settings.freeze_tol,  # daqp's default (1e-6) is too loose here
+            )
+        except Exception as error:
+            return None, f"daqp raised {error!r}"
+        if flag != 1:
+            return None, f"daqp exit flag {flag} (1 = optimal; -1 infeasible, -2 cycling, ...)"
+        return _checked(y, H.shape[0], "daqp")
+
+
+class QuadprogSubSolver:
+    """quadprog (Goldfarb–Idnani dual active set)."""
+
+    name = "quadprog"
+
+    def __init__(self, settings: HQPSettings) -> None:
+        self.settings = settings
+
+    def solve(self, H, f, G, lower, upper, key):
+        has_lo, has_up = np.isfinite(lower), np.isfinite(upper)
+        rows = np.vstack([G[has_lo], -G[has_up]])
+        rhs = np.concatenate([lower[has_lo], -upper[has_up]])
+        try:
+            y = quadprog.solve_qp(H, -f, rows.T.copy(), rhs, 0)[0]
+        except ValueError as error:
+            return None, f"quadprog: {error}"
+        return _checked(y, H.shape[0], "quadprog")
+
+
+class ProxsuiteSubSolver:
+    """proxqp dense, one live workspace per cascade level, warm-started from its last result.
+
+    proxqp with its default tolerances failed on some ticks here, so it runs with
+    ``eps_abs = settings.qp_eps_abs`` (1e-9) and ``eps_rel = 0``, and its status is checked.
+    """
+
+    name = "proxsuite"
+    iterative = True  # its answers are polished on their active set by the cascade
+
+    def __init__(self, settings: HQPSettings) -> None:
+        self.settings = settings
+        self._workspaces: dict[int, tuple[tuple[int, int], object]] = {}
+
+    def solve(self, H, f, G, lower, upper, key):
+        size, rows = H.shape[0], G.shape[0]
+        lo = np.where(np.isfinite(lower), lower, -BIG)
+        up = np.where(np.isfinite(upper), upper, BIG)
+        cached = self._workspaces.get(key)
+        try:
+            if cached is not None and cached[0] == (size, rows):
+                qp = cached[1]
+                qp.update(H=H, g=f, C=G, l=lo, u=up)
+            else:
+                qp = proxsuite.proxqp.dense.QP(size, 0, rows)
+                qp.settings.eps_abs = self.settings.qp_eps_abs
+                qp.settings.eps_rel = 0.0
+                qp.settings.max_iter = self.settings.qp_max_iter
+                qp.settings.initial_guess = (
+                    proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+                )
+                qp.init(H, f, None, None, G, lo, up)
+                self._workspaces[key] = ((size, rows), qp)
+            qp.solve()
+        except Exception as error:
+            self._workspaces.pop(key, None)
+            return None, f"proxqp raised {error!r}"
+        status = qp.results.info.status
+        if status != proxsuite.proxqp.PROXQP_SOLVED:
+            self._workspaces.pop(key, None)
+            return None, f"proxqp status {status}"
+        return _checked(qp.results.x.copy(), size, "proxqp")
+
+
+class QpsolversSubSolver:
+    """Any solver reachable through qpsolvers (``qpsolvers.available_solvers``)."""
+
+    def __init__(self, solver: str, settings: HQPSettings) -> None:
+        self.solver = solver
+        self.iterative = solver in ("proxqp", "osqp", "scs", "clarabel", "ecos", "piqp")
+        self.name = f"qpsolvers:{solver}"
+        self.settings = settings
+
+    def solve(self, H, f, G, lower, upper, key):
+        has_lo, has_up = np.isfinite(lower), np.isfinite(upper)
+        rows = np.vstack([G[has_up], -G[has_lo]])
+        rhs = np.concatenate([upper[has_up], -lower[has_lo]])
+        options = TIGHT_OPTIONS.get(self.solver, {})
+        try:
+            y = qpsolvers.solve_qp(
+                H,
+                f,
+                rows if rows.size else None,
+                rhs if rows.size else None,
+                solver=self.solver,
+                **options,
+            )
+        except Exception as error:
+            return None, f"{self.name} raised {error!r}"
+        return _checked(y, H.shape[0], self.name)

@@ -1,0 +1,175 @@
+"""Drift sweeps of the paper's walk: open loop against closed loop with a motion capture.
+
+What ``sotnav walk --drift`` and ``bench/closed_loop.py`` run: the paper's 32-step, 2 m walk,
+executed with a seeded execution drift (walking.drift), once without correction and once with
+the correction layer fed by a motion-capture plugin (walking.mocap), for each seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from walking.closed_loop import ClosedLoopParameters, ClosedLoopResult, ClosedLoopSimulation
+from walking.correction import CorrectionParameters
+from walking.drift import DriftModel
+from walking.errors import ParameterError
+from walking.executors import ReferenceExecutor, StackExecutor
+from walking.mocap import MocapParameters, MotionCapturePlugin
+from walking.pattern import generate_walk
+from walking.scenarios import paper_scenario
+from walking.trajectory import WalkingTrajectory
+
+SENSORS = ("mocap", "none")
+
+
+def paper_walk() -> WalkingTrajectory:
+    """The pattern of the paper's walk (32 steps, 2 m)."""
+    scenario = paper_scenario()
+    return generate_walk(scenario.plan(), scenario.parameters)
+
+
+def simulate(
+    trajectory: WalkingTrajectory,
+    seed: int,
+    sensor: str = "mocap",
+    drift: DriftModel | None = None,
+    correction: CorrectionParameters | None = None,
+    ik: bool = False,
+    mocap: MocapParameters | None = None,
+) -> ClosedLoopResult:
+    """One walk with drift; ``sensor="none"`` is the open loop.
+
+    Args:
+        trajectory: The planned walk.
+        seed: Seed of the drift and of the sensor noise.
+        sensor: "mocap" (closed loop) or "none" (open loop).
+        drift: Execution-error model (default: about 1 cm per step).
+        correction: Cap and CoM mode of the correction layer.
+        ik: Execute through the full HRP-2 walking stack instead of the references.
+        mocap: Motion-capture characteristics.
+
+    Raises:
+        ParameterError: Unknown sensor name.
+    """
+    if sensor not in SENSORS:
+        raise ParameterError(f"sensor={sensor!r} is unknown; valid: {SENSORS}")
+    executor = ReferenceExecutor()
+    if ik:
+        from robots import load_robot
+        from walking.whole_body import WalkingStack
+
+        executor = StackExecutor(WalkingStack(load_robot("hrp2")))
+    parameters = ClosedLoopParameters(
+        correct=sensor != "none", correction=correction or CorrectionParameters()
+    )
+    sim = ClosedLoopSimulation(trajectory, executor, drift or DriftModel(), parameters, seed)
+    if sensor == "mocap":
+        frame = "camera" if ik else "left_ankle"
+        sim.attach(
+            MotionCapturePlugin(
+                lambda t: sim.true_transform(frame, t), frame, mocap or MocapParameters(), seed
+            )
+        )
+    return sim.run()
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Final left-ankle errors of a multi-seed sweep.
+
+    Attributes:
+        seeds: (S,) seeds.
+        time_s: (N,) tick times [s].
+        open_final_m: (S,) open-loop final errors [m].
+        closed_final_m: (S,) closed-loop final errors [m].
+        open_error_m: (S, N) open-loop error against time [m].
+        closed_error_m: (S, N) closed-loop error against time [m].
+        corrections: (S,) number of corrections of each closed-loop run.
+    """
+
+    seeds: np.ndarray
+    time_s: np.ndarray
+    open_final_m: np.ndarray
+    closed_final_m: np.ndarray
+    open_error_m: np.ndarray
+    closed_error_m: np.ndarray
+    corrections: np.ndarray
+
+    def summary(self) -> dict[str, float]:
+        """Mean and max final errors [m]."""
+        return {
+            "seeds": float(self.seeds.size),
+            "open_loop_mean_final_error_m": float(self.open_final_m.mean()),
+            "open_loop_max_final_error_m": float(self.open_final_m.max()),
+            "closed_loop_mean_final_error_m": float(self.closed_final_m.mean()),
+            "closed_loop_max_final_error_m": float(self.closed_final_m.max()),
+            "open_over_closed": float(self.open_final_m.mean() / self.closed_final_m.mean()),
+        }
+
+
+def sweep(
+    trajectory: WalkingTrajectory,
+    seeds: list[int],
+    drift: DriftModel | None = None,
+    correction: CorrectionParameters | None = None,
+) -> SweepResult:
+    """Open and closed loop (mocap) on every seed with the reference-level executor."""
+    if not seeds:
+        raise ParameterError("sweep needs at least one seed")
+    open_runs = [simulate(trajectory, s, "none", drift, correction) for s in seeds]
+    closed_runs = [simulate(trajectory, s, "mocap", drift, correction) for s in seeds]
+    return SweepResult(
+        seeds=np.asarray(seeds),
+        time_s=np.asarray(trajectory.time_s),
+        open_final_m=np.array([r.final_error_m for r in open_runs]),
+        closed_final_m=np.array([r.final_error_m for r in closed_runs]),
+        open_error_m=np.stack([r.left_ankle_error_m for r in open_runs]),
+        closed_error_m=np.stack([r.left_ankle_error_m for r in closed_runs]),
+        corrections=np.array([len(r.corrections) for r in closed_runs]),
+    )
+
+
+def plot_sweep(result: SweepResult, path: Path, title: str = "") -> Path:
+    """Plot error against time (mean and range over seeds), open vs closed loop, to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure, axis = plt.subplots(figsize=(8, 4.5))
+    for errors, label, colour in (
+        (result.open_error_m, "open loop", "tab:red"),
+        (result.closed_error_m, "closed loop (mocap)", "tab:blue"),
+    ):
+        axis.fill_between(result.time_s, errors.min(0), errors.max(0), color=colour, alpha=0.2)
+        axis.plot(result.time_s, errors.mean(0), color=colour, label=f"{label}, mean")
+    axis.set_xlabel("time [s]")
+    axis.set_ylabel("left ankle x-y error [m]")
+    axis.set_yscale("log")
+    axis.set_ylim(1e-4, None)
+    axis.grid(True, which="both", alpha=0.3)
+    axis.legend()
+    axis.set_title(title or f"paper walk with drift, {result.seeds.size} seeds")
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def steps_to_converge(result: ClosedLoopResult, tolerance_m: float) -> int | None:
+    """Number of steps (landings) until the error stays below ``tolerance_m``, or None."""
+    ends = result.references.swing_end_index
+    errors = result.left_ankle_error_m
+    for count, index in enumerate(ends, start=1):
+        if np.all(errors[index:] < tolerance_m):
+            return count
+    return None
+
+
+def with_cap(correction: CorrectionParameters | None, cap_m: float) -> CorrectionParameters:
+    """A copy of the correction settings with x and y caps of ``cap_m`` [m]."""
+    return replace(correction or CorrectionParameters(), cap_x_m=cap_m, cap_y_m=cap_m)

@@ -1,0 +1,103 @@
+"""Validation, statuses and warm starts of sot.hqp."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sot.errors import InfeasibleBoundsError, NonFiniteError, ShapeError, UnknownBackendError
+from sot.hqp import HQPSolver, Level, LevelStatus, SolveStatus, solve
+
+
+def test_infeasible_hard_bounds_raise_naming_indices():
+    lv = Level(A=np.eye(3), b=np.zeros(3))
+    with pytest.raises(InfeasibleBoundsError, match=r"\[1\]"):
+        solve([lv], lower=np.array([0.0, 2.0, 0.0]), upper=np.array([1.0, 1.0, 1.0]))
+
+
+def test_wrong_shapes_raise_with_expected_shape():
+    with pytest.raises(ShapeError, match=r"expected \(2,?\)"):
+        Level(A=np.eye(2), b=np.zeros(3))
+    with pytest.raises(ShapeError, match="expected 3"):
+        HQPSolver(3).solve([Level(A=np.eye(2), b=np.zeros(2))])
+    with pytest.raises(ShapeError, match=r"expected \(3,\)"):
+        HQPSolver(3).solve([Level(A=np.eye(3), b=np.zeros(3))], lower=np.zeros(2))
+
+
+def test_nan_raises():
+    with pytest.raises(NonFiniteError):
+        Level(A=np.array([[np.nan, 1.0]]), b=np.zeros(1))
+    with pytest.raises(NonFiniteError):
+        Level(C=np.eye(2), lower=np.array([np.nan, 0.0]))
+
+
+def test_unknown_backend_lists_known_ones():
+    with pytest.raises(UnknownBackendError, match="proxsuite"):
+        HQPSolver(2, backend="nope")
+
+
+def test_conflicting_level_is_reported_with_finite_x():
+    levels = [
+        Level(A=np.array([[1.0, 0.0]]), b=np.array([1.0]), name="a"),
+        Level(A=np.array([[1.0, 0.0]]), b=np.array([-1.0]), name="b"),
+    ]
+    for backend in ("auto", "daqp", "proxsuite", "quadprog", "qpsolvers:quadprog"):
+        sol = solve(levels, backend=backend)
+        assert sol.status is SolveStatus.OPTIMAL  # the conflict is the optimal answer
+        assert "cannot be met" in sol.levels[1].message
+        assert sol.levels[0].status is LevelStatus.SATISFIED
+        assert sol.levels[1].status is LevelStatus.CONFLICTING
+        assert sol.solved
+        np.testing.assert_allclose(sol.x, [1.0, 0.0], atol=1e-6)
+
+
+def test_min_norm_among_optima():
+    lv = Level(A=np.array([[1.0, 1.0, 0.0]]), b=np.array([2.0]))
+    for backend in ("auto", "daqp", "proxsuite", "quadprog", "qpsolvers:quadprog"):
+        np.testing.assert_allclose(solve([lv], backend=backend).x, [1.0, 1.0, 0.0], atol=1e-5)
+
+
+def test_warm_started_solver_matches_cold_solve():
+    rng = np.random.default_rng(3)
+    for backend in ("cascade", "daqp", "proxsuite"):
+        solver = HQPSolver(6, backend=backend)
+        for _ in range(5):
+            levels = [
+                Level(A=rng.normal(size=(2, 6)), b=rng.normal(size=2)),
+                Level(C=rng.normal(size=(3, 6)), lower=rng.normal(size=3), upper=None),
+                Level(A=np.eye(6), b=rng.normal(size=6)),
+            ]
+            lo, up = -np.ones(6), np.ones(6)
+            warm = solver.solve(levels, lo, up)
+            cold = solve(levels, lo, up, backend=backend)
+            np.testing.assert_allclose(warm.costs, cold.costs, rtol=1e-6, atol=1e-7)
+
+
+class _BrokenSubSolver:
+    name = "broken"
+
+    def solve(self, H, f, G, lower, upper, key):
+        return None, "injected failure"
+
+
+def test_backend_failure_falls_back_and_is_reported():
+    """A sub-solver that fails makes the chain fall back; x stays finite, status DEGRADED."""
+    solver = HQPSolver(2, backend="cascade")
+    solver._backends["cascade"].subsolver = _BrokenSubSolver()
+    levels = [Level(C=np.array([[1.0, 1.0]]), lower=np.array([3.0]))]  # needs a QP: bounds bind
+    sol = solver.solve(levels, lower=-np.ones(2), upper=np.ones(2))
+    assert sol.status is SolveStatus.DEGRADED
+    assert sol.backend == "cascade->quadprog"
+    np.testing.assert_allclose(sol.x, [1.0, 1.0], atol=1e-6)
+
+
+def test_every_backend_failing_gives_bounded_best_effort():
+    solver = HQPSolver(2, backend="quadprog")
+    for name in ("quadprog", "proxsuite", "cascade"):
+        solver._get(name).subsolver = _BrokenSubSolver()
+    levels = [Level(C=np.array([[1.0, 1.0]]), lower=np.array([3.0]), name="push")]
+    sol = solver.solve(levels, lower=-np.ones(2), upper=np.ones(2))
+    assert sol.status in (SolveStatus.DEGRADED, SolveStatus.FAILED)
+    assert np.all(np.isfinite(sol.x)) and np.all(np.abs(sol.x) <= 1.0)
+    assert sol.levels[0].status is LevelStatus.FAILED
+    assert "injected failure" in sol.levels[0].message

@@ -1,0 +1,99 @@
+"""A motion-capture sensor plugin: the true pose plus noise, latency and dropouts (seeded).
+
+The paper's motion capture (Motion Analysis, six Eagles and four Hawks) gave the camera pose at
+200 Hz with less than 1 cm error. The plugin reads the simulated truth through a callable, so it
+attaches to the controller exactly like the vision localizer (:mod:`localization.plugin`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from sot.sensors import EstimateStatus, PoseEstimate, SensorPlugin
+from walking.errors import ParameterError
+
+#: Returns the true world_M_frame (4, 4) at a controller time [s].
+TruthSource = Callable[[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class MocapParameters:
+    """Motion-capture characteristics.
+
+    Attributes:
+        rate_hz: Capture rate [Hz].
+        latency_s: Delay from capture to availability [s].
+        sigma_translation_m: Standard deviation of the position noise per axis [m].
+        sigma_rotation_rad: Standard deviation of the orientation noise per axis [rad].
+        dropout_probability: Probability that a capture returns nothing (occluded markers).
+    """
+
+    rate_hz: float = 200.0
+    latency_s: float = 0.02
+    sigma_translation_m: float = 0.003
+    sigma_rotation_rad: float = 0.002
+    dropout_probability: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name, value in vars(self).items():
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ParameterError(f"MocapParameters.{name}={value!r} must be finite and >= 0")
+        if self.rate_hz <= 0:
+            raise ParameterError(f"MocapParameters.rate_hz={self.rate_hz!r} must be > 0 [Hz]")
+        if self.dropout_probability >= 1.0:
+            raise ParameterError(
+                f"MocapParameters.dropout_probability={self.dropout_probability!r} must be < 1"
+            )
+
+
+class MotionCapturePlugin(SensorPlugin):
+    """Measures one body's true world pose with Gaussian noise, latency and random dropouts.
+
+    Args:
+        truth: Callable returning the true world_M_frame (4, 4) at a controller time [s].
+        frame: Name of the measured frame ("left_ankle" or "camera").
+        parameters: Rate, latency, noise and dropouts.
+        seed: Seed of the noise and dropout draws.
+        name: Plugin name.
+    """
+
+    def __init__(
+        self,
+        truth: TruthSource,
+        frame: str = "left_ankle",
+        parameters: MocapParameters | None = None,
+        seed: int = 0,
+        name: str = "mocap",
+    ) -> None:
+        self.truth = truth
+        self.frame = frame
+        self.parameters = parameters or MocapParameters()
+        self.rate_hz = self.parameters.rate_hz
+        self.name = name
+        self._rng = np.random.default_rng(seed)
+        p = self.parameters
+        sigma = np.array([p.sigma_translation_m] * 3 + [p.sigma_rotation_rad] * 3)
+        self._sigma = sigma
+        self._covariance = np.diag(np.maximum(sigma, 1e-9) ** 2)
+
+    def capture(self, time_s: float) -> PoseEstimate | None:
+        """The noisy true pose at ``time_s``, or None on a dropout."""
+        if self._rng.random() < self.parameters.dropout_probability:
+            return None
+        truth = np.asarray(self.truth(time_s), dtype=float)
+        noise = pin.exp6(self._sigma * self._rng.standard_normal(6)).homogeneous
+        return PoseEstimate(
+            source=self.name,
+            frame=self.frame,
+            capture_time_s=float(time_s),
+            latency_s=self.parameters.latency_s,
+            transform_frame_to_world=truth @ noise,
+            covariance=self._covariance.copy(),
+            status=EstimateStatus.TRACKING,
+            info={"noise_translation_m": float(np.linalg.norm(noise[:3, 3]))},
+        )

@@ -1,0 +1,124 @@
+"""The controller side of the sensor plugins: rates, configuration streaming, latency queue.
+
+Every control tick the bus (1) streams the robot configuration to every plugin when the
+configuration stream is due (about 75 Hz), (2) asks each plugin whose own rate is due to
+``capture`` at the tick's time, and (3) delivers, in capture order, the estimates whose
+``available_time_s = capture_time_s + latency_s`` has come. Messages are plain timestamped data
+(:mod:`sot.sensors`), so a plugin can be moved behind a middleware without changing the bus.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from sot.sensors import ConfigurationMessage, PoseEstimate, SensorPlugin
+from walking.errors import ParameterError
+
+
+class RateTimer:
+    """Fires at a fixed rate on a tick clock, without accumulating phase drift.
+
+    Args:
+        rate_hz: Rate [Hz], finite and > 0.
+        name: What the timer schedules (for error messages).
+    """
+
+    def __init__(self, rate_hz: float, name: str = "timer") -> None:
+        if not isinstance(rate_hz, (int, float)) or not math.isfinite(rate_hz) or rate_hz <= 0:
+            raise ParameterError(f"{name} rate_hz={rate_hz!r} must be a finite number > 0 [Hz]")
+        self.period_s = 1.0 / float(rate_hz)
+        self._next_s = 0.0
+
+    def due(self, time_s: float) -> bool:
+        """True once per period: when ``time_s`` reached the next firing time (then advance)."""
+        if time_s + 1e-9 < self._next_s:
+            return False
+        missed = math.floor((time_s + 1e-9 - self._next_s) / self.period_s)
+        self._next_s += (missed + 1) * self.period_s
+        return True
+
+
+@dataclass
+class BusCounters:
+    """What went through the bus.
+
+    Attributes:
+        configurations: Configuration messages streamed (per plugin).
+        captures: Calls to ``capture``.
+        dropouts: Captures that returned None.
+        delivered: Estimates delivered after their latency.
+        per_plugin: Delivered estimates per plugin name.
+    """
+
+    configurations: int = 0
+    captures: int = 0
+    dropouts: int = 0
+    delivered: int = 0
+    per_plugin: dict[str, int] = field(default_factory=dict)
+
+
+class SensorBus:
+    """Schedules plugins at their own rates and delivers their estimates after their latency.
+
+    Args:
+        plugins: The attached plugins (distinct names).
+        configuration_rate_hz: Rate of the configuration stream to the plugins [Hz].
+    """
+
+    def __init__(
+        self, plugins: Sequence[SensorPlugin], configuration_rate_hz: float = 75.0
+    ) -> None:
+        names = [p.name for p in plugins]
+        if len(set(names)) != len(names):
+            raise ParameterError(f"sensor plugin names must be distinct, got {names}")
+        self.plugins = list(plugins)
+        self._configuration_timer = RateTimer(configuration_rate_hz, "configuration stream")
+        self._timers = [RateTimer(p.rate_hz, f"plugin {p.name!r}") for p in self.plugins]
+        self._queue: list[tuple[float, float, int, PoseEstimate]] = []
+        self._order = itertools.count()
+        self.counters = BusCounters(per_plugin={name: 0 for name in names})
+
+    @property
+    def pending(self) -> int:
+        """Estimates captured but not yet available."""
+        return len(self._queue)
+
+    def step(self, time_s: float, configuration: ConfigurationMessage | None) -> list[PoseEstimate]:
+        """Run the bus for the control tick at ``time_s`` [s].
+
+        Args:
+            time_s: Controller time of the tick [s].
+            configuration: The configuration to stream when the stream is due, or None when the
+                executor has no joint configuration (then nothing is streamed).
+
+        Returns:
+            The estimates that became available at this tick, oldest capture first.
+        """
+        if self._configuration_timer.due(time_s) and configuration is not None:
+            for plugin in self.plugins:
+                plugin.on_configuration(configuration)
+                self.counters.configurations += 1
+        for plugin, timer in zip(self.plugins, self._timers, strict=True):
+            if not timer.due(time_s):
+                continue
+            self.counters.captures += 1
+            estimate = plugin.capture(time_s)
+            if estimate is None:
+                self.counters.dropouts += 1
+                continue
+            key = (estimate.available_time_s, estimate.capture_time_s, next(self._order))
+            heapq.heappush(self._queue, (*key, estimate))
+        ready = []
+        while self._queue and self._queue[0][0] <= time_s + 1e-9:
+            ready.append(heapq.heappop(self._queue)[3])
+        ready.sort(key=lambda e: e.capture_time_s)
+        for estimate in ready:
+            self.counters.delivered += 1
+            self.counters.per_plugin[estimate.source] = (
+                self.counters.per_plugin.get(estimate.source, 0) + 1
+            )
+        return ready
