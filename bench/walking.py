@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 import time
 from pathlib import Path
 
@@ -28,10 +29,27 @@ from walking.preview_control import compute_preview_gains  # noqa: E402
 from walking.scenarios import paper_scenario  # noqa: E402
 
 
+def stack_tick_us(trajectory, ticks: int) -> np.ndarray:
+    """Per-tick wall time [µs] of HRP-2 tracking the walk through the walking stack."""
+    from robots import load_robot
+    from walking.whole_body import WalkingStack
+
+    stack = WalkingStack(load_robot("hrp2"), gaze_point_world=np.array([3.0, 0.0, 1.0]))
+    short = replace(
+        trajectory,
+        **{
+            name: getattr(trajectory, name)[:ticks]
+            for name in ("time_s", "com_m", "com_velocity_m_s", "left_ankle", "right_ankle")
+        },
+    )
+    return stack.track(short).tick_s * 1e6
+
+
 def main() -> int:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=20, help="timed runs (median reported)")
+    parser.add_argument("--ticks", type=int, default=1000, help="stack ticks timed on the walk")
     args = parser.parse_args()
     scenario = paper_scenario()
     plan_times, walk_times, gain_times, full_times = [], [], [], []
@@ -59,8 +77,13 @@ def main() -> int:
     print(f"preview_gains_median_ms={gain_s * 1e3:.2f} (Riccati, once per parameter set)")
     print(f"generate_with_gains_median_ms={walk_s * 1e3:.2f}")
     print(f"generate_including_gains_median_ms={full_s * 1e3:.2f}")
-    print(f"realtime_factor_including_gains={trajectory.duration_s / (plan_s + full_s):.0f}")
-    print(f"pattern_realtime_factor={trajectory.duration_s / (plan_s + walk_s):.0f}")
+    print(f"realtime_factor_gains_reused={trajectory.duration_s / (plan_s + walk_s):.0f}")
+    tick_us = stack_tick_us(trajectory, args.ticks)
+    print(
+        f"stack_tick_median_us={np.median(tick_us):.0f} stack_tick_p90_us="
+        f"{np.percentile(tick_us, 90):.0f} (HRP-2 walking stack, first {len(tick_us)} ticks)"
+    )
+    print(f"pattern_realtime_factor={trajectory.duration_s / (plan_s + full_s):.0f}")
     return 0
 
 

@@ -91,6 +91,18 @@ class StackSolution:
         return self.problem.errors[name]
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """Where each task's rows go in the stack-wide row buffers (cached between ticks)."""
+
+    key: tuple
+    fills: list[tuple[Task, slice, bool, float]]  # task, rows, equality?, sqrt(weight)
+    slots: list[TaskSlot]
+    levels: list[tuple[slice, slice, str]]  # equality rows, inequality rows, name
+    n_eq: int
+    n_in: int
+
+
 class Stack:
     """A strict-priority stack of tasks for differential inverse kinematics.
 
@@ -113,6 +125,7 @@ class Stack:
         self.kinematics = Kinematics(model)
         self.solver = HQPSolver(model.nv, backend=backend)
         self._levels: list[list[Task]] = []
+        self._cached_layout: _Layout | None = None
         self.limits: list[Limit] = []
         for index, level in enumerate(levels):
             for task in level:
@@ -211,57 +224,87 @@ class Stack:
         kinematics = self.kinematics
         kinematics.update(q)
         nv = self.model.nv
-        levels: list[Level] = []
-        slots: list[TaskSlot] = []
+        layout = self._layout()
+        # One buffer per kind of row for the whole stack, filled task by task; each level is a
+        # view on it (fresh buffers every tick: a returned problem is never mutated later).
+        A_all = np.empty((layout.n_eq, nv))
+        b_all = np.empty(layout.n_eq)
+        C_all = np.empty((layout.n_in, nv))
+        lo_all = np.empty(layout.n_in)
+        hi_all = np.empty(layout.n_in)
         errors: dict[str, np.ndarray] = {}
-        for index, level in enumerate(self._levels):
-            eq_rows, eq_rhs, in_rows, in_lower, in_upper = [], [], [], [], []
-            n_eq = n_in = 0
-            for task in level:
-                error = task.compute_error(kinematics)
-                jacobian = task.compute_jacobian(kinematics)
-                errors[task.name] = error
-                if isinstance(task, InequalityTask):
-                    low, high = task.velocity_bounds(error, dt)
-                    in_rows.append(jacobian)
-                    in_lower.append(low)
-                    in_upper.append(high)
-                    slots.append(TaskSlot(task, index, slice(n_in, n_in + task.dim), False))
-                    n_in += task.dim
-                elif isinstance(task, EqualityTask):
-                    scale = math.sqrt(task.weight)
-                    eq_rows.append(scale * jacobian)
-                    eq_rhs.append(scale * task.velocity_target(error, kinematics))
-                    slots.append(TaskSlot(task, index, slice(n_eq, n_eq + task.dim), True))
-                    n_eq += task.dim
-                else:
-                    raise StackError(
-                        f"task {task.name!r} is neither an EqualityTask nor an InequalityTask"
-                    )
-            A = np.vstack(eq_rows) if eq_rows else np.zeros((0, nv))
-            b = np.concatenate(eq_rhs) if eq_rhs else np.zeros(0)
-            C = np.vstack(in_rows) if in_rows else np.zeros((0, nv))
-            lo = np.concatenate(in_lower) if in_lower else np.zeros(0)
-            hi = np.concatenate(in_upper) if in_upper else np.zeros(0)
-            # one finiteness check per level (NaN also fails it) instead of one per array
-            if not (
-                np.isfinite(A.sum() + b.sum() + C.sum())
-                and not (np.isnan(lo).any() or np.isnan(hi).any())
-                and np.all(lo <= hi)
-            ):
-                names = ", ".join(t.name for t in level)
-                raise NonFiniteError(
-                    f"level {index} ({names}): the task rows hold non-finite values or crossed "
-                    "bounds; check the targets and the configuration"
-                )
-            name = "+".join(t.name for t in level)
-            levels.append(Level.from_checked(A, b, C, lo, hi, name=name))
+        for task, rows, equality, scale in layout.fills:
+            error = task.compute_error(kinematics)
+            errors[task.name] = error
+            if equality:
+                A_all[rows] = task.compute_jacobian(kinematics)
+                b_all[rows] = task.velocity_target(error, kinematics)
+                if scale != 1.0:
+                    A_all[rows] *= scale
+                    b_all[rows] *= scale
+            else:
+                C_all[rows] = task.compute_jacobian(kinematics)
+                lo_all[rows], hi_all[rows] = task.velocity_bounds(error, dt)
+        # one finiteness check for all rows (NaN also fails it); bounds may be ±inf
+        if not (
+            np.isfinite(A_all.sum() + b_all.sum() + C_all.sum())
+            and not (np.isnan(lo_all).any() or np.isnan(hi_all).any())
+            and np.all(lo_all <= hi_all)
+        ):
+            raise NonFiniteError(
+                "the task rows hold non-finite values or crossed bounds (tasks: "
+                + ", ".join(t.name for t in self.tasks)
+                + "); check the targets and the configuration"
+            )
+        levels = [
+            Level.from_checked(
+                A_all[eq], b_all[eq], C_all[inq], lo_all[inq], hi_all[inq], name=name
+            )
+            for eq, inq, name in layout.levels
+        ]
         lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
         for limit in self.limits:
             low, high = limit.velocity_bounds(kinematics, dt)
             np.maximum(lower, low, out=lower)
             np.minimum(upper, high, out=upper)
-        return StackProblem(levels, lower, upper, slots, errors, dt)
+        return StackProblem(levels, lower, upper, layout.slots, errors, dt)
+
+    def _layout(self) -> _Layout:
+        """Row layout of the stack, rebuilt only when the tasks or their dimensions change."""
+        key = tuple((id(t), t.dim, t.weight) for t in self.tasks) + (len(self._levels),)
+        if self._cached_layout is not None and self._cached_layout.key == key:
+            return self._cached_layout
+        fills, slots, level_rows = [], [], []
+        n_eq = n_in = 0
+        for index, level in enumerate(self._levels):
+            eq_start, in_start = n_eq, n_in
+            for task in level:
+                if isinstance(task, InequalityTask):
+                    rows = slice(n_in, n_in + task.dim)
+                    slots.append(
+                        TaskSlot(
+                            task, index, slice(rows.start - in_start, rows.stop - in_start), False
+                        )
+                    )
+                    fills.append((task, rows, False, 1.0))
+                    n_in += task.dim
+                elif isinstance(task, EqualityTask):
+                    rows = slice(n_eq, n_eq + task.dim)
+                    slots.append(
+                        TaskSlot(
+                            task, index, slice(rows.start - eq_start, rows.stop - eq_start), True
+                        )
+                    )
+                    fills.append((task, rows, True, math.sqrt(task.weight)))
+                    n_eq += task.dim
+                else:
+                    raise StackError(
+                        f"task {task.name!r} is neither an EqualityTask nor an InequalityTask"
+                    )
+            name = "+".join(t.name for t in level)
+            level_rows.append((slice(eq_start, n_eq), slice(in_start, n_in), name))
+        self._cached_layout = _Layout(key, fills, slots, level_rows, n_eq, n_in)
+        return self._cached_layout
 
     def solve_problem(self, problem: StackProblem) -> StackSolution:
         """Solve a built problem with the stack's warm solver, checking the result."""

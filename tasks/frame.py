@@ -59,9 +59,13 @@ class FrameTask(EqualityTask):
         super().__init__(name, gain, weight)
         self.frame = frame
         self.rows = select_axes(axes, name)
+        self._all_rows = self.rows.size == 6  # skip the row selection on full 6D tasks
         self.frame_id = -1
         self.transform_target_to_world: pin.SE3 | None = None
         self.target_velocity = np.zeros(6)
+        self._moving = False
+        self._target_rotation = np.eye(3)
+        self._target_translation = np.zeros(3)
         self._target_version = 0  # bumped on every target change; keys the per-tick cache
         self._cache_key: tuple[int, int, int] | None = None
         self._cache: tuple[np.ndarray, np.ndarray, np.ndarray] = ()  # type: ignore[assignment]
@@ -90,11 +94,15 @@ class FrameTask(EqualityTask):
             transform_target_to_world, f"{self.name}.transform_target_to_world"
         )
         self._target_version += 1
+        target = self.transform_target_to_world
+        self._target_rotation = target.rotation.copy()
+        self._target_translation = target.translation.copy()
         self.target_velocity = (
             np.zeros(6)
             if velocity is None
             else as_finite_array(velocity, f"{self.name}.velocity", (6,))
         )
+        self._moving = bool(np.any(self.target_velocity))
 
     def _target(self, kinematics: Kinematics) -> pin.SE3:
         if self.transform_target_to_world is None:
@@ -107,35 +115,36 @@ class FrameTask(EqualityTask):
         if self._cache_key == key:
             return self._cache
         current = kinematics.frame_placement(self.frame_id)
-        target = self._target(kinematics)
+        self._target(kinematics)  # raises if unset; ContactTask captures its pose here
         rotation_error, rate_map, target_rate_map = rotation_error_world(
-            current.rotation, target.rotation
+            current.rotation, self._target_rotation
         )
         error = np.empty(6)
-        error[:3] = current.translation - target.translation
+        error[:3] = current.translation - self._target_translation
         error[3:] = rotation_error
         self._cache = (error, rate_map, target_rate_map)
         self._cache_key = (id(kinematics), kinematics.stamp, self._target_version)
         return self._cache
 
     def compute_error(self, kinematics: Kinematics) -> np.ndarray:
-        return self._full_error(kinematics)[0][self.rows]
+        error = self._full_error(kinematics)[0]
+        return error if self._all_rows else error[self.rows]
 
     def compute_jacobian(self, kinematics: Kinematics) -> np.ndarray:
         _, rate_map, _ = self._full_error(kinematics)
         jacobian = kinematics.frame_jacobian(self.frame_id)
         jacobian[3:] = rate_map @ jacobian[3:]
-        return jacobian[self.rows]
+        return jacobian if self._all_rows else jacobian[self.rows]
 
     def compute_feedforward(self, kinematics: Kinematics) -> np.ndarray:
         """Minus the error rate the moving target induces (m,): (v*, Jlog3(M) ω*)."""
-        if not np.any(self.target_velocity):
+        if not self._moving:
             return np.zeros(self.dim)
         _, _, target_rate_map = self._full_error(kinematics)
-        rate = np.concatenate(
-            [self.target_velocity[:3], target_rate_map @ self.target_velocity[3:]]
-        )
-        return rate[self.rows]
+        rate = np.empty(6)
+        rate[:3] = self.target_velocity[:3]
+        rate[3:] = target_rate_map @ self.target_velocity[3:]
+        return rate if self._all_rows else rate[self.rows]
 
 
 class PositionTask(FrameTask):
@@ -178,6 +187,5 @@ class ContactTask(FrameTask):
 
     def _target(self, kinematics: Kinematics) -> pin.SE3:
         if self.transform_target_to_world is None:
-            self.transform_target_to_world = pin.SE3(kinematics.frame_placement(self.frame_id))
-            self._target_version += 1
+            self.set_target(pin.SE3(kinematics.frame_placement(self.frame_id)))
         return self.transform_target_to_world

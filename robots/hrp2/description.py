@@ -1,6 +1,6 @@
 """HRP-2 kinematic, inertial and geometric description, written from published figures.
 
-No public HRP-2 model exists; the figures below come from ``/work/shared/REFERENCE.md`` §2
+No public HRP-2 model exists; the figures below come from ``../shared/REFERENCE.md`` §2
 (leg lengths, half-sitting, limits, sole, cameras, total mass and CoM) and, where the sources
 are silent, from documented plausible choices (see ``robots/hrp2/README.md``, which gives the
 source of every figure). Every joint frame has the orientation of the waist when all joints

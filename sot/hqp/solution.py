@@ -96,6 +96,12 @@ class HQPSolution:
         return np.array([level.cost for level in self.levels])
 
 
+_EMPTY = np.zeros(0)
+_EMPTY.setflags(write=False)
+_EMPTY_MASK = np.zeros(0, dtype=bool)
+_EMPTY_MASK.setflags(write=False)
+
+
 def evaluate_level(
     level: Level,
     x: np.ndarray,
@@ -114,22 +120,24 @@ def evaluate_level(
         The :class:`LevelResult`.
     """
     m = level.n_eq
-    if level.is_empty:
-        residual = np.zeros(0)
-        value = np.zeros(0)
-    else:
-        residual = level.A @ x - level.b
+    residual = level.A @ x - level.b if m else _EMPTY
+    if level.n_ineq:
         value = level.C @ x
-    lo, up = level.lower, level.upper
-    violation = np.maximum(lo - value, 0.0) + np.maximum(value - up, 0.0)
-    tol = settings.active_tol
-    active = (value <= lo + tol) | (value >= up - tol)
+        lo, up = level.lower, level.upper
+        violation = np.maximum(lo - value, 0.0) + np.maximum(value - up, 0.0)
+        tol = settings.active_tol
+        active = (value <= lo + tol) | (value >= up - tol)
+    else:
+        violation, active = _EMPTY, _EMPTY_MASK
     if level.unit_weights:
         cost = float(residual @ residual + violation @ violation)
     else:
         w = level.weights
         cost = float(w[:m] @ residual**2 + w[m:] @ violation**2)
-    worst = float(max(np.abs(residual).max(initial=0.0), violation.max(initial=0.0)))
+    worst = max(
+        float(np.abs(residual).max()) if m else 0.0,
+        float(violation.max()) if level.n_ineq else 0.0,
+    )
     if failed_message is not None:
         status, message = LevelStatus.FAILED, failed_message
     elif worst <= settings.satisfied_tol:
@@ -140,8 +148,9 @@ def evaluate_level(
             f"level {level.name!r} cannot be met given higher priorities and hard bounds: "
             f"largest residual/violation {worst:.3g}, best-effort least squares"
         )
-    for array in (residual, violation, active):
-        array.setflags(write=False)
+    residual.setflags(write=False)
+    violation.setflags(write=False)
+    active.setflags(write=False)
     return LevelResult(
         name=level.name,
         eq_residual=residual,

@@ -163,3 +163,24 @@ def test_infeasible_hard_constraints_raise(hrp2) -> None:
     stack.add_limit(Crossed())
     with pytest.raises(InfeasibleBoundsError):
         stack.solve(q, DT)
+
+
+def test_adaptive_gain_follows_the_sot_formula() -> None:
+    from tasks import AdaptiveGain
+
+    gain = AdaptiveGain(at_zero=200.0, at_infinity=20.0, slope=10.0)
+    assert gain(np.zeros(3)) == pytest.approx(200.0)
+    assert gain(np.array([0.1, 0.0, 0.0])) == pytest.approx(180.0 * np.exp(-1.0) + 20.0)
+    assert gain(np.array([100.0])) == pytest.approx(20.0)
+
+
+def test_report_lists_every_task_and_level_status(hrp2) -> None:
+    stack, q = standing_stack(hrp2)
+    stack.task("com").set_target(np.zeros(2))
+    stack.task("hand").set_target(pin.SE3(np.eye(3), np.array([2.0, 0.0, 1.0])))
+    assert stack.report() == "stack not solved yet"
+    stack.solve(q, DT)
+    report = stack.report()
+    for name in ("left_foot", "right_foot", "com", "hand", "posture"):
+        assert name in report
+    assert "CONFLICTING" in report or "conflicting" in report
