@@ -271,7 +271,7 @@ class Stack:
 
     def _layout(self) -> _Layout:
         """Row layout of the stack, rebuilt only when the tasks or their dimensions change."""
-        key = tuple((id(t), t.dim, t.weight) for t in self.tasks) + (len(self._levels),)
+        key = tuple(tuple((id(t), t.dim, t.weight) for t in level) for level in self._levels)
         if self._cached_layout is not None and self._cached_layout.key == key:
             return self._cached_layout
         fills, slots, level_rows = [], [], []
