@@ -108,8 +108,16 @@ def test_out_of_reach_target_gives_bounded_best_effort(hrp2) -> None:
 def test_runtime_push_remove_move(hrp2) -> None:
     stack, _ = standing_stack(hrp2)
     assert [len(level) for level in stack.levels] == [2, 1, 1, 1]
+    stack.task("com").set_target(np.zeros(2))
+    stack.task("hand").set_target(pin.SE3(np.eye(3), np.array([0.3, -0.3, 0.8])))
+    q = hrp2.half_sitting()
+    stack.solve(q, DT)
     stack.move("hand", 1)
     assert stack.level_of("hand") == 1
+    stack.solve(q, DT)  # the row layout follows the edit
+    slots = {slot.task.name: slot.level for slot in stack.last.problem.slots}
+    assert slots["hand"] == 1 and slots["posture"] == 2
+    assert len(stack.last.problem.levels) == 3
     removed = stack.remove("hand")
     assert removed.name == "hand"
     with pytest.raises(StackError, match="tasks: left_foot"):
