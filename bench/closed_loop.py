@@ -1,11 +1,14 @@
 """Benchmark: the paper's walk (32 steps, 2 m) with ~1 cm/step drift, open vs closed loop.
 
 Runs 20 seeds with the reference-level executor (open loop, and closed loop with the mocap
-plugin), one closed-loop run through the full HRP-2 stack at 200 Hz, both CoM modes of the
-correction (paper's cubic vs LIPM preview response, ZMP margin), and writes the error-vs-time
-plot to out/bench/closed_loop.png. ``--adaptive`` also compares the fixed and the adaptive cap
+plugin) in the paper's correction mode and in the drift-aware mode (also without its final
+settle), one closed-loop run per mode through the full HRP-2 stack at 200 Hz, both CoM modes of
+the correction (paper's cubic vs LIPM preview response, ZMP margin), and writes the
+error-vs-time plots to out/bench/closed_loop.png (drift-aware) and closed_loop_paper.png.
+``--adaptive`` also compares the fixed and the adaptive cap
 (feasibility + self-collision checks) from a large initial error (slow: minutes).
-The last two lines are ``closed_loop_mean_final_error_m=`` and ``open_loop_mean_final_error_m=``.
+The last two lines are ``closed_loop_mean_final_error_m=`` and ``open_loop_mean_final_error_m=``
+(the default, drift-aware, mode).
 """
 
 from __future__ import annotations
@@ -41,28 +44,50 @@ def main() -> None:
     args = parser.parse_args()
     trajectory = paper_walk()
     print(f"paper walk: {len(trajectory.step_intervals)} steps, {trajectory.duration_s:.2f} s")
+    seeds = list(range(args.seeds))
     start = time.perf_counter()
-    result = sweep(trajectory, list(range(args.seeds)))
-    print(f"sweep of {args.seeds} seeds x 2: {time.perf_counter() - start:.1f} s")
+    paper = sweep(trajectory, seeds, correction=CorrectionParameters(mode="paper"))
+    print(f"[mode=paper] sweep of {args.seeds} seeds x 2: {time.perf_counter() - start:.1f} s")
+    for key, value in paper.summary().items():
+        print(f"{key:>34} = {value:.5g}")
+    print(f"plot: {plot_sweep(paper, args.out / 'closed_loop_paper.png', 'paper mode')}")
+    start = time.perf_counter()
+    result = sweep(trajectory, seeds, correction=CorrectionParameters(mode="drift_aware"))
+    print(
+        f"[mode=drift_aware] sweep of {args.seeds} seeds x 2: {time.perf_counter() - start:.1f} s"
+    )
     for key, value in result.summary().items():
         print(f"{key:>34} = {value:.5g}")
-    print(f"plot: {plot_sweep(result, args.out / 'closed_loop.png')}")
-
-    for mode in ("cubic", "lipm"):
-        run = simulate(trajectory, 0, "mocap", correction=CorrectionParameters(com_mode=mode))
-        margins = run.references.zmp_margins_m()
-        print(
-            f"com_mode={mode}: final error {run.final_error_m:.4f} m, "
-            f"min ZMP margin {margins.min() * 1000:.2f} mm"
-        )
-
-    start = time.perf_counter()
-    ik = simulate(trajectory, 0, "mocap", ik=True)
-    print(
-        f"full-IK closed loop (seed 0, mocap on the camera): final error {ik.final_error_m:.4f} m,"
-        f" {len(ik.corrections)} corrections, failed ticks {ik.failed_ticks}, "
-        f"{time.perf_counter() - start:.1f} s"
+    no_settle = CorrectionParameters(mode="drift_aware", settle_max_steps=0)
+    finals = np.array(
+        [simulate(trajectory, s, "mocap", correction=no_settle).final_error_m for s in seeds]
     )
+    print(
+        f"[mode=drift_aware, no settle] closed loop mean {finals.mean():.5g} m, "
+        f"max {finals.max():.5g} m"
+    )
+    print(f"plot: {plot_sweep(result, args.out / 'closed_loop.png', 'drift-aware mode')}")
+
+    for mode in ("paper", "drift_aware"):
+        for com_mode in ("cubic", "lipm"):
+            settings = CorrectionParameters(mode=mode, com_mode=com_mode)
+            run = simulate(trajectory, 0, "mocap", correction=settings)
+            margins = [run.references.zmp_margins_m().min()]
+            margins += [s.references.zmp_margins_m().min() for s in run.settle_steps]
+            print(
+                f"mode={mode} com_mode={com_mode}: final error {run.final_error_m:.4f} m, "
+                f"min ZMP margin {min(margins) * 1000:.2f} mm"
+            )
+
+    for mode in ("paper", "drift_aware"):
+        start = time.perf_counter()
+        ik = simulate(trajectory, 0, "mocap", ik=True, correction=CorrectionParameters(mode=mode))
+        print(
+            f"full-IK closed loop (mode={mode}, seed 0, mocap on the camera): final error "
+            f"{ik.final_error_m:.4f} m, {len(ik.corrections)} corrections, "
+            f"{len(ik.settle_steps)} settle pairs, failed ticks {ik.failed_ticks}, "
+            f"{time.perf_counter() - start:.1f} s"
+        )
     if args.adaptive:
         _adaptive(trajectory)
     print(f"closed_loop_mean_final_error_m={result.closed_final_m.mean():.6f}")

@@ -60,7 +60,7 @@ def main() -> None:
     problems = [humanoid_problem(rng) for _ in range(20)]
     medians = {}
     print(f"{'backend':<22}{'median [us]':>12}{'p90 [us]':>10}{'bounds active':>15}")
-    for backend in ("auto", "nullspace", "daqp", "proxsuite", "qpsolvers:quadprog"):
+    for backend in ("auto", "cascade", "quadprog", "daqp", "proxsuite", "qpsolvers:quadprog"):
         measure(backend, problems[:2], 1)  # warm-up
         times, active = measure(backend, problems, 10)
         medians[backend] = float(np.median(times))

@@ -2,7 +2,10 @@
 the odd frames, at full resolution and about 320 px wide, beside an OpenCV ORB baseline (ORB +
 BFMatcher + solvePnPRansac(SQPnP) + solvePnPRefineLM) on the same frames in the same run.
 
-Run: ``OMP_NUM_THREADS=1 .venv/bin/python bench/localization.py [--data DIR]`` (one core).
+The 320 px rate and its ratio to ORB are medians over alternating sotnav / ORB passes.
+
+Run: ``.venv/bin/python bench/localization.py [--data DIR]`` (one core: the script sets
+``OMP_NUM_THREADS`` / ``OPENBLAS_NUM_THREADS`` to 1 unless given, and ``cv2.setNumThreads(1)``).
 """
 
 from __future__ import annotations
@@ -13,8 +16,11 @@ import sys
 import time
 from pathlib import Path
 
-import cv2
-import numpy as np
+for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):  # one core, set before numpy loads
+    os.environ.setdefault(_variable, "1")
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
 
 # this script is named like the package: run from bench/, it would shadow it
 _HERE = Path(__file__).resolve().parent
@@ -30,6 +36,7 @@ from localization.se3 import invert_transform, make_transform, pose_errors  # no
 from localization.slam import build_map_by_slam  # noqa: E402
 
 WIDTH_320 = 320
+RATE_REPEATS = 5  # alternating sotnav / ORB timing passes at 320 px [-]
 
 
 def _resized(sequence: KittiSequence, frame: int, size: tuple[int, int]) -> tuple[np.ndarray, ...]:
@@ -45,16 +52,17 @@ def run_sotnav(sequence, scale, images, depth_method):
     keyframes = ((i, *images[i], sequence.pose(i)) for i in range(0, 51, 2))
     prior_map = build_map_from_poses(keyframes, stereo, mapping)
     localizer = StereoLocalizer(prior_map, params, stereo)
-    errors, rotations, times, depth_times = [], [], [], []
+    errors, rotations, stages = [], [], {}
     for frame in range(1, 51, 2):
         result = localizer.localize(*images[frame])
         t_err, r_err = pose_errors(result.transform_camera_to_world, sequence.pose(frame))
         errors.append(t_err)
         rotations.append(r_err)
-        times.append(result.timings_s["total_s"])
-        depth_times.append(result.timings_s["depth_s"])
-    # frame 1 is a re-localization (no prior): the rate is over the tracked frames
-    return np.array(errors), np.array(rotations), np.array(times[1:]), np.median(depth_times)
+        if frame > 1:  # frame 1 is a re-localization (no prior): rates are over tracked frames
+            for stage, seconds in result.timings_s.items():
+                stages.setdefault(stage, []).append(seconds)
+    medians = {stage: float(np.median(seconds)) for stage, seconds in stages.items()}
+    return np.array(errors), np.array(rotations), np.array(stages["total_s"]), medians
 
 
 def run_orb(sequence, scale, images):
@@ -156,6 +164,21 @@ def run_slam(sequence, images, label):
     )
 
 
+def compare_rates(sequence, scale, images, repeats):
+    """Rates [Hz] of sotnav (block matching) and the ORB baseline, timed alternately.
+
+    On a shared machine the load drifts; pairing each sotnav pass with an ORB pass right after
+    it and taking medians over the pairs makes the ratio much less noisy than one pass each.
+    """
+    rates, ratios = [], []
+    for _ in range(repeats):
+        ours = 1 / np.median(run_sotnav(sequence, scale, images, "block_matching")[2])
+        orb = 1 / np.median(run_orb(sequence, scale, images)[2])
+        rates.append(ours)
+        ratios.append(ours / orb)
+    return float(np.median(rates)), float(np.median(ratios)), rates, ratios
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     shared = Path(
@@ -170,12 +193,16 @@ def main() -> None:
         stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
         images = {i: _resized(sequence, i, (stereo.width, stereo.height)) for i in range(51)}
         for method in ("block_matching", "epipolar"):
-            err, rot, times, depth = run_sotnav(sequence, scale, images, method)
+            err, rot, times, stages = run_sotnav(sequence, scale, images, method)
+            per_stage = ", ".join(
+                f"{name.removesuffix('_s')} {1000 * stages[name]:.2f}"
+                for name in ("detect_s", "describe_s", "depth_s", "pose_s")
+            )
             print(
                 f"sotnav[{label} {stereo.width}x{stereo.height} depth={method}]: median "
                 f"{100 * np.median(err):.2f} cm, max {100 * err.max():.2f} cm, median rotation "
                 f"{np.degrees(np.median(rot)):.3f} deg, rate {1 / np.median(times):.1f} Hz "
-                f"(depth step {1000 * depth:.2f} ms)"
+                f"(median ms per stage: {per_stage})"
             )
             if method == "block_matching":
                 figures[label] = (np.median(err), 1 / np.median(times))
@@ -187,9 +214,16 @@ def main() -> None:
         )
         figures[f"orb_{label}"] = (np.median(err), 1 / np.median(times))
         run_slam(sequence, images, label)
+        if label == "320":
+            rate, ratio, rates, ratios = compare_rates(sequence, scale, images, RATE_REPEATS)
+            print(
+                f"rates[320] over {RATE_REPEATS} alternating sotnav/ORB passes: sotnav "
+                f"{', '.join(f'{r:.1f}' for r in rates)} Hz, ratio to ORB "
+                f"{', '.join(f'{r:.2f}' for r in ratios)} (medians below)"
+            )
     print(f"loc_median_error_m={figures['full'][0]:.4f}")
-    print(f"loc_rate_hz_320={figures['320'][1]:.1f}")
-    print(f"loc_rate_ratio_vs_opencv_orb={figures['320'][1] / figures['orb_320'][1]:.2f}")
+    print(f"loc_rate_hz_320={rate:.1f}")
+    print(f"loc_rate_ratio_vs_opencv_orb={ratio:.2f}")
 
 
 if __name__ == "__main__":

@@ -3,9 +3,10 @@
 For a feature at pyramid level l, the window of 2×2 sub-regions of ``subregion_px`` level pixels
 is centred on the feature. Each sub-region contributes (Σdx, Σdy, Σ|dx|, Σ|dy|) of Haar-wavelet
 responses of size ``haar_px``; the 16 numbers are normalized to unit length. The responses are
-computed densely per level with one filter and summed over sub-regions with one 4-channel integral
-image, so a descriptor costs 9 integral-image lookups. Haar wavelets sum to zero, so the descriptor
-is invariant to a brightness offset; the normalization makes it invariant to a contrast gain.
+computed densely per level with one filter and summed over sub-regions with one integral image of
+the four stacked response images, so a descriptor costs 9 lookups per channel. Haar wavelets sum
+to zero, so the descriptor is invariant to a brightness offset; the normalization makes it
+invariant to a contrast gain.
 """
 
 from __future__ import annotations
@@ -47,17 +48,24 @@ class DescriptorParams:
 def haar_integral(image: np.ndarray, haar_px: int) -> np.ndarray:
     """Integral image of the dense Haar responses (dx, dy, |dx|, |dy|) of an (H, W) image.
 
+    The four response images are stacked vertically (channel c in rows ``c·H .. c·H + H − 1``)
+    and integrated as one single-channel image, which OpenCV does several times faster than an
+    interleaved 4-channel one; box sums inside one channel's rows are unaffected by the stacking.
+
     Returns:
-        (H + 1, W + 1, 4) float64 integral image.
+        (4 H + 1, W + 1) float64 integral image.
     """
+    height, width = image.shape
     half = haar_px // 2
     kernel_x = np.ones((haar_px, haar_px), dtype=np.float32)
     kernel_x[:, :half] = -1.0
+    kernel_y = np.ascontiguousarray(kernel_x.T)
     source = image.astype(np.float32)
-    dx = cv2.filter2D(source, cv2.CV_32F, kernel_x, borderType=cv2.BORDER_REPLICATE)
-    dy = cv2.filter2D(source, cv2.CV_32F, kernel_x.T, borderType=cv2.BORDER_REPLICATE)
-    responses = cv2.merge([dx, dy, np.abs(dx), np.abs(dy)])
-    return cv2.integral(responses, sdepth=cv2.CV_64F)
+    responses = np.empty((4, height, width), dtype=np.float32)
+    cv2.filter2D(source, cv2.CV_32F, kernel_x, dst=responses[0], borderType=cv2.BORDER_REPLICATE)
+    cv2.filter2D(source, cv2.CV_32F, kernel_y, dst=responses[1], borderType=cv2.BORDER_REPLICATE)
+    np.abs(responses[:2], out=responses[2:])
+    return cv2.integral(responses.reshape(4 * height, width), sdepth=cv2.CV_64F)
 
 
 def describe(
@@ -83,10 +91,12 @@ def describe(
         selected = np.flatnonzero(level == index)
         if selected.size == 0:
             continue
-        height, width = integral.shape[0] - 1, integral.shape[1] - 1
-        cols = np.clip(centre[selected, 0, None] + offsets, 0, width)
-        rows = np.clip(centre[selected, 1, None] + offsets, 0, height)
-        sums[selected] = integral[rows[:, :, None], cols[:, None, :]]
+        height, width = (integral.shape[0] - 1) // 4, integral.shape[1] - 1
+        cols = np.clip(centre[selected, 0, None] + offsets, 0, width)  # (S, 3)
+        rows = np.clip(centre[selected, 1, None] + offsets, 0, height)  # (S, 3)
+        channel_rows = rows[:, :, None] + height * np.arange(4)  # (S, 3, 4)
+        flat = channel_rows[:, :, None, :] * (width + 1) + cols[:, None, :, None]  # (S, 3, 3, 4)
+        sums[selected] = np.take(integral, flat)
     boxes = sums[:, 1:, 1:] - sums[:, :-1, 1:] - sums[:, 1:, :-1] + sums[:, :-1, :-1]
     descriptors = boxes.reshape(count, DESCRIPTOR_SIZE)
     norm = np.linalg.norm(descriptors, axis=1, keepdims=True)

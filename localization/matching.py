@@ -3,7 +3,8 @@
 Features are indexed by position in a k-d tree; each projected point queries its ``k`` nearest
 features within ``radius_px`` and keeps the one of smallest descriptor distance, if below the
 threshold and clearly better than the runner-up. A feature claimed by several points goes to the
-closest descriptor. Everything is vectorized over points.
+closest descriptor. Everything is vectorized over points; descriptor distances are computed only
+for the candidates inside the window.
 """
 
 from __future__ import annotations
@@ -71,18 +72,25 @@ def match_in_window(
     k = min(params.candidates, count)
     _, neighbours = feature_tree.query(projected_uv, k=k, distance_upper_bound=radius_px)
     neighbours = neighbours.reshape(len(projected_uv), k)
-    valid = neighbours < count
-    gathered = feature_descriptors[np.where(valid, neighbours, 0)]  # (M, k, 16)
-    similarity = np.einsum("mkd,md->mk", gathered, point_descriptors)
-    distance = np.sqrt(np.maximum(2.0 - 2.0 * similarity, 0.0))
-    distance = np.where(valid, distance, np.inf)
-    order = np.argsort(distance, axis=1)[:, :2] if k > 1 else np.zeros((len(distance), 1), int)
-    rows = np.arange(len(distance))
-    best = distance[rows, order[:, 0]]
-    second = distance[rows, order[:, 1]] if k > 1 else np.full(len(distance), np.inf)
+    rows, slots = np.nonzero(neighbours < count)  # only candidates inside the window
+    if rows.size == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty.copy()
+    candidates = neighbours[rows, slots]
+    similarity = np.einsum("pd,pd->p", feature_descriptors[candidates], point_descriptors[rows])
+    distance = np.full(neighbours.shape, np.inf)
+    distance[rows, slots] = np.sqrt(np.maximum(2.0 - 2.0 * similarity, 0.0))
+    best_slot = np.argmin(distance, axis=1)
+    point_rows = np.arange(len(distance))
+    best = distance[point_rows, best_slot]
+    if k > 1:
+        distance[point_rows, best_slot] = np.inf
+        second = distance.min(axis=1)
+    else:
+        second = np.full(len(distance), np.inf)
     accepted = (best <= params.max_descriptor_distance) & (best < params.ratio * second)
     point_index = np.flatnonzero(accepted)
-    feature_index = neighbours[point_index, order[point_index, 0]]
+    feature_index = neighbours[point_index, best_slot[point_index]]
     best = best[point_index]
     by_distance = np.argsort(best, kind="stable")
     _, first = np.unique(feature_index[by_distance], return_index=True)

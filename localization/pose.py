@@ -3,27 +3,28 @@
 The unknown is ``world_M_camera``. Hypotheses come from minimal sets of stereo points: three
 3D–3D pairs aligned by a batched Kabsch (6-DoF mode) or two pairs in the ground plane (3-DoF mode:
 x, y and yaw about the world up axis, with z, roll and pitch taken from the prior pose). Every
-hypothesis is scored at once on all correspondences by the truncated left-image reprojection error
-(MSAC). Levenberg–Marquardt then minimizes the Huber-weighted reprojection error
-``Σ ‖z_i − K (R x_i + t)‖²`` of the inliers (the paper's Eq. 8), inliers are re-selected with the
-refined pose and the refinement repeated.
-
-6-DoF updates are right perturbations ``world_M_camera · exp(ξ)`` with ξ = (v, ω) in the camera
-frame, so the covariance ``σ² (JᵀWJ)⁻¹`` is the local-frame covariance ordered
-(x, y, z, rx, ry, rz).
+hypothesis (the prior first, when given in 6-DoF mode) is scored by the truncated left-image
+reprojection error (MSAC) on all the correspondences, in chunks, until the adaptive
+RANSAC stopping test passes. Levenberg–Marquardt (:mod:`localization.pose_refinement`) then
+minimizes the Huber-weighted reprojection error ``Σ ‖z_i − K (R x_i + t)‖²`` of the inliers (the
+paper's Eq. 8); inliers are re-selected with the refined pose and, if they changed, the refinement
+repeated. The covariance is the local-frame one, ordered (x, y, z, rx, ry, rz).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
 from localization.camera import RectifiedStereo
 from localization.errors import ParameterError
-from localization.se3 import kabsch_batch, rotation_about_axis, rotation_from_vector, skew
+from localization.pose_refinement import plane_basis, refine_pose
+from localization.se3 import kabsch_batch, make_transform, skew
 
 POSE_MODES = ("6dof", "3dof")
+RANSAC_CHUNK = 16  # hypotheses scored before the first adaptive stopping test [-]
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,11 @@ class PoseParams:
         mode: ``"6dof"`` or ``"3dof"`` (x, y, yaw about ``up_axis_world``; z, roll, pitch fixed).
         up_axis_world: (3,) world up direction used by the 3-DoF mode [-].
         ransac_hypotheses: Number of minimal-set hypotheses drawn [-].
-        score_subset: Hypotheses are ranked on at most this many random correspondences [-].
+        score_subset: Kept for compatibility and validated, but hypotheses are ranked on all
+            correspondences: ranking on a random subset of this size picked worse hypotheses
+            on KITTI at 320 px (a lost frame), at a negligible saving [-].
+        ransac_confidence: Hypotheses stop being scored once an all-inlier minimal set has been
+            drawn with this probability, at the best inlier ratio so far (adaptive RANSAC) [-].
         inlier_threshold_px: Largest reprojection error of an inlier [px].
         min_inliers: Fewest inliers of an accepted pose [-].
         min_inlier_ratio: Smallest accepted inlier fraction of the correspondences [-].
@@ -49,6 +54,7 @@ class PoseParams:
     up_axis_world: tuple[float, float, float] = (0.0, 0.0, 1.0)
     ransac_hypotheses: int = 64
     score_subset: int = 160
+    ransac_confidence: float = 0.99
     inlier_threshold_px: float = 2.0
     min_inliers: int = 12
     min_inlier_ratio: float = 0.2
@@ -72,6 +78,10 @@ class PoseParams:
             )
         if self.inlier_threshold_px <= 0 or self.huber_px <= 0 or self.min_sigma_px <= 0:
             raise ParameterError("inlier_threshold_px, huber_px and min_sigma_px must be > 0")
+        if not 0.0 < self.ransac_confidence < 1.0:
+            raise ParameterError(
+                f"ransac_confidence must be in (0, 1), got {self.ransac_confidence}"
+            )
         if not 0.0 <= self.min_inlier_ratio <= 1.0:
             raise ParameterError(f"min_inlier_ratio must be in [0, 1], got {self.min_inlier_ratio}")
 
@@ -105,25 +115,31 @@ def _reproject(
         points_camera = (points_world - translation) @ rotation
     else:
         points_camera = (points_world[None] - translation[:, None, :]) @ rotation
-    z = points_camera[..., 2]
-    safe_z = np.where(z > 1e-6, z, 1e-6)
-    pixels = np.stack(
-        [
-            stereo.fx * points_camera[..., 0] / safe_z + stereo.cx,
-            stereo.fy * points_camera[..., 1] / safe_z + stereo.cy,
-        ],
-        axis=-1,
-    )
+    inv_z = 1.0 / np.maximum(points_camera[..., 2:], 1e-6)
+    pixels = points_camera[..., :2] * inv_z * (stereo.fx, stereo.fy) + (stereo.cx, stereo.cy)
     return points_camera, pixels
 
 
-def _plane_basis(up: np.ndarray) -> np.ndarray:
-    """(3, 2) orthonormal basis (b1, b2) of the plane orthogonal to ``up`` with b1 × b2 = up."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    b1 = helper - up * (helper @ up)
-    b1 /= np.linalg.norm(b1)
-    b2 = np.cross(up, b1)
-    return np.stack([b1, b2], axis=1)
+def _hypothesis_errors(
+    rotation: np.ndarray,
+    translation: np.ndarray,
+    points_world: np.ndarray,
+    uv: np.ndarray,
+    stereo: RectifiedStereo,
+) -> np.ndarray:
+    """(H, M) squared reprojection errors [px²] of M points under H poses; inf behind the camera.
+
+    All hypotheses are applied with one (M, 3) × (3, 3H) product: ``(x − t) R = x R − t R``.
+    """
+    count = len(rotation)
+    rotations = np.moveaxis(rotation, 0, 1).reshape(3, 3 * count)  # [R_0 | R_1 | ...]
+    offsets = np.einsum("hi,hij->hj", translation, rotation)  # (H, 3) t R
+    points_camera = (points_world @ rotations).reshape(-1, count, 3) - offsets  # (M, H, 3)
+    z = points_camera[..., 2]
+    inv_z = 1.0 / np.maximum(z, 1e-6)
+    du = stereo.fx * points_camera[..., 0] * inv_z + (stereo.cx - uv[:, 0:1])
+    dv = stereo.fy * points_camera[..., 1] * inv_z + (stereo.cy - uv[:, 1:2])
+    return np.where(z > 1e-3, du * du + dv * dv, np.inf).T
 
 
 def _draw_samples(population: int, size: int, count: int, rng: np.random.Generator) -> np.ndarray:
@@ -135,9 +151,9 @@ def _draw_samples(population: int, size: int, count: int, rng: np.random.Generat
 
 
 def _hypotheses_6dof(
-    points_camera: np.ndarray, points_world: np.ndarray, count: int, rng: np.random.Generator
+    points_camera: np.ndarray, points_world: np.ndarray, samples: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    samples = _draw_samples(len(points_world), 3, count, rng)
+    """Kabsch alignments (H, 3, 3), (H, 3) of (H, 3) index triples (degenerate ones dropped)."""
     source, target = points_camera[samples], points_world[samples]
     area = np.linalg.norm(
         np.cross(source[:, 1] - source[:, 0], source[:, 2] - source[:, 0]), axis=1
@@ -154,7 +170,7 @@ def _hypotheses_3dof(
     count: int,
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray]:
-    basis = _plane_basis(up)
+    basis = plane_basis(up)
     tilted = points_camera @ prior[:3, :3].T  # world-oriented up to a yaw about up
     samples = _draw_samples(len(points_world), 2, count, rng)
     a = tilted[samples] @ basis  # (H, 2, 2) plane coordinates
@@ -181,163 +197,93 @@ def _hypotheses_3dof(
     return rotation, translation
 
 
-def _score(
-    rotation: np.ndarray,
-    translation: np.ndarray,
+def _inliers(
+    transform: np.ndarray,
     points_world: np.ndarray,
     uv: np.ndarray,
     stereo: RectifiedStereo,
     threshold_px: float,
-) -> tuple[int, np.ndarray]:
-    """Index of the best hypothesis (MSAC) and its inlier mask."""
-    points_camera, pixels = _reproject(rotation, translation, points_world, stereo)
-    error_sq = np.sum((pixels - uv[None]) ** 2, axis=-1)
-    error_sq = np.where(points_camera[..., 2] > 1e-3, error_sq, np.inf)
-    threshold_sq = threshold_px**2
-    cost = np.minimum(error_sq, threshold_sq).sum(axis=1)
-    best = int(np.argmin(cost))
-    return best, error_sq[best] < threshold_sq
-
-
-def _residuals_and_jacobian(
-    transform: np.ndarray,
-    points_world: np.ndarray,
-    uv: np.ndarray,
-    stereo: RectifiedStereo,
-    mode: str,
-    up: np.ndarray,
-    basis: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Residuals (2K,) [px] and Jacobian (2K, dof) of the pose update."""
-    rotation, translation = transform[:3, :3], transform[:3, 3]
-    points_camera, pixels = _reproject(rotation, translation, points_world, stereo)
-    residual = (pixels - uv).reshape(-1)
-    x, y = points_camera[:, 0], points_camera[:, 1]
-    inv_z = 1.0 / np.maximum(points_camera[:, 2], 1e-6)
-    fx, fy = stereo.fx, stereo.fy
-    if mode == "6dof":
-        jacobian = np.empty((len(x), 2, 6))
-        xz, yz = x * inv_z, y * inv_z
-        jacobian[:, 0, 0] = -fx * inv_z
-        jacobian[:, 0, 1] = 0.0
-        jacobian[:, 0, 2] = fx * xz * inv_z
-        jacobian[:, 0, 3] = fx * xz * yz
-        jacobian[:, 0, 4] = -fx * (1.0 + xz * xz)
-        jacobian[:, 0, 5] = fx * yz
-        jacobian[:, 1, 0] = 0.0
-        jacobian[:, 1, 1] = -fy * inv_z
-        jacobian[:, 1, 2] = fy * yz * inv_z
-        jacobian[:, 1, 3] = fy * (1.0 + yz * yz)
-        jacobian[:, 1, 4] = -fy * xz * yz
-        jacobian[:, 1, 5] = -fy * xz
-        return residual, jacobian.reshape(len(x) * 2, 6)
-    d_pixel = np.zeros((len(x), 2, 3))
-    d_pixel[:, 0, 0] = fx * inv_z
-    d_pixel[:, 0, 2] = -fx * x * inv_z**2
-    d_pixel[:, 1, 1] = fy * inv_z
-    d_pixel[:, 1, 2] = -fy * y * inv_z**2
-    d_point = np.empty((len(x), 3, 3))
-    d_point[:, :, :2] = -rotation.T @ basis
-    d_point[:, :, 2] = -(np.cross(up, points_world - translation) @ rotation)
-    jacobian = np.matmul(d_pixel, d_point).reshape(len(x) * 2, 3)
-    return residual, jacobian
-
-
-def _apply(
-    transform: np.ndarray, step: np.ndarray, mode: str, up: np.ndarray, basis: np.ndarray
 ) -> np.ndarray:
-    updated = transform.copy()
-    if mode == "6dof":
-        updated[:3, :3] = transform[:3, :3] @ rotation_from_vector(step[3:])
-        updated[:3, 3] = transform[:3, 3] + transform[:3, :3] @ step[:3]
-    else:
-        updated[:3, :3] = rotation_about_axis(up, step[2]) @ transform[:3, :3]
-        updated[:3, 3] = transform[:3, 3] + basis @ step[:2]
-    return updated
+    """(M,) mask of the correspondences reprojecting within ``threshold_px`` [px], in front."""
+    points_camera, pixels = _reproject(transform[:3, :3], transform[:3, 3], points_world, stereo)
+    error_sq = np.sum((pixels - uv) ** 2, axis=1)
+    return (error_sq < threshold_px**2) & (points_camera[:, 2] > 1e-3)
 
 
-def _huber_weights(residual: np.ndarray, huber_px: float) -> np.ndarray:
-    norm = np.repeat(np.linalg.norm(residual.reshape(-1, 2), axis=1), 2)
-    return np.where(norm <= huber_px, 1.0, huber_px / np.maximum(norm, 1e-12))
+def _required_hypotheses(inlier_ratio: float, minimal: int, confidence: float) -> float:
+    """Hypotheses needed to draw one all-inlier minimal set with probability ``confidence``."""
+    all_inliers = inlier_ratio**minimal
+    if all_inliers >= 1.0:
+        return 1.0
+    if all_inliers <= 0.0:
+        return np.inf
+    return float(np.log(1.0 - confidence) / np.log(1.0 - all_inliers))
 
 
-def refine_pose(
-    transform: np.ndarray,
+def _hypothesis_chunks(
+    points_camera: np.ndarray,
+    points_world: np.ndarray,
+    params: PoseParams,
+    prior_pose: np.ndarray | None,
+    rng: np.random.Generator,
+) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Two chunks of hypotheses (rotations, translations): ``RANSAC_CHUNK`` ones, then the rest.
+
+    The second chunk is computed only if the first does not pass the adaptive stopping test. In
+    6-DoF mode the prior (if any) leads the first chunk; 3-DoF hypotheses are all computed at once
+    (closed form, no SVD).
+    """
+    if params.mode == "3dof":
+        up = np.asarray(params.up_axis_world, dtype=float)
+        rotation, translation = _hypotheses_3dof(
+            points_camera, points_world, prior_pose, up, params.ransac_hypotheses, rng
+        )
+        yield rotation[:RANSAC_CHUNK], translation[:RANSAC_CHUNK]
+        yield rotation[RANSAC_CHUNK:], translation[RANSAC_CHUNK:]
+        return
+    samples = _draw_samples(len(points_world), 3, params.ransac_hypotheses, rng)
+    for index, chunk in enumerate((samples[:RANSAC_CHUNK], samples[RANSAC_CHUNK:])):
+        rotation, translation = _hypotheses_6dof(points_camera, points_world, chunk)
+        if index == 0 and prior_pose is not None:
+            rotation = np.concatenate([prior_pose[None, :3, :3], rotation])
+            translation = np.concatenate([prior_pose[None, :3, 3], translation])
+        yield rotation, translation
+
+
+def _select_hypothesis(
+    chunks: Iterator[tuple[np.ndarray, np.ndarray]],
     points_world: np.ndarray,
     uv: np.ndarray,
+    has_depth: np.ndarray,
     stereo: RectifiedStereo,
     params: PoseParams,
-) -> tuple[np.ndarray, np.ndarray, float]:
-    """Levenberg–Marquardt on the Huber-weighted reprojection error.
+) -> np.ndarray | None:
+    """Best hypothesis (MSAC) as a (4, 4) transform, scored chunk by chunk on all matches.
 
-    Args:
-        transform: (4, 4) initial ``world_M_camera``.
-        points_world: (K, 3) world points [m].
-        uv: (K, 2) observed left pixels [px].
-        stereo: Camera intrinsics.
-        params: Refinement parameters (mode, iterations, Huber threshold).
-
-    Returns:
-        The refined (4, 4) transform, the (6, 6) local-frame covariance and the RMS error [px].
+    Scoring stops once the hypotheses scored suffice, at the inlier ratio of the best one so far
+    among the correspondences with depth (those the minimal sets are drawn from), to draw an
+    all-inlier minimal set with probability ``params.ransac_confidence``. None if no hypothesis.
     """
-    up = np.asarray(params.up_axis_world, dtype=float)
-    basis = _plane_basis(up)
-    damping = 1e-3
-    residual, jacobian = _residuals_and_jacobian(
-        transform, points_world, uv, stereo, params.mode, up, basis
-    )
-    weights = _huber_weights(residual, params.huber_px)
-    cost = float(np.sum(weights * residual**2))
-    for _ in range(params.lm_iterations):
-        normal = jacobian.T @ (weights[:, None] * jacobian)
-        gradient = jacobian.T @ (weights * residual)
-        try:
-            step = -np.linalg.solve(normal + damping * np.diag(np.diag(normal) + 1e-9), gradient)
-        except np.linalg.LinAlgError:
+    minimal = 3 if params.mode == "6dof" else 2
+    depth_count = max(int(has_depth.sum()), 1)
+    threshold_sq = params.inlier_threshold_px**2
+    best, best_cost, scored = None, np.inf, 0
+    for rotation, translation in chunks:
+        if len(rotation) == 0:
+            continue
+        error_sq = _hypothesis_errors(rotation, translation, points_world, uv, stereo)
+        cost = np.minimum(error_sq, threshold_sq).sum(axis=1)
+        index = int(np.argmin(cost))
+        scored += len(rotation)
+        if cost[index] < best_cost:
+            best_cost = float(cost[index])
+            best = make_transform(rotation[index], translation[index])
+            ratio = np.count_nonzero((error_sq[index] < threshold_sq) & has_depth) / depth_count
+        if best is not None and scored >= _required_hypotheses(
+            ratio, minimal, params.ransac_confidence
+        ):
             break
-        candidate = _apply(transform, step, params.mode, up, basis)
-        new_residual, new_jacobian = _residuals_and_jacobian(
-            candidate, points_world, uv, stereo, params.mode, up, basis
-        )
-        new_weights = _huber_weights(new_residual, params.huber_px)
-        new_cost = float(np.sum(new_weights * new_residual**2))
-        if new_cost < cost:
-            transform, residual, jacobian, weights = (
-                candidate,
-                new_residual,
-                new_jacobian,
-                new_weights,
-            )
-            converged = cost - new_cost < 1e-6 * max(cost, 1e-12)
-            cost, damping = new_cost, damping * 0.3
-            if converged or np.linalg.norm(step) < 1e-10:
-                break
-        else:
-            damping *= 10.0
-    dof = jacobian.shape[1]
-    normal = jacobian.T @ (weights[:, None] * jacobian)
-    sigma_sq = max(cost / max(len(residual) - dof, 1), params.min_sigma_px**2)
-    try:
-        covariance_params = sigma_sq * np.linalg.inv(normal)
-    except np.linalg.LinAlgError:
-        covariance_params = np.eye(dof) * 1e6
-    if not np.all(np.isfinite(covariance_params)):
-        covariance_params = np.eye(dof) * 1e6
-    if params.mode == "6dof":
-        covariance = covariance_params
-    else:
-        rotation_t = transform[:3, :3].T
-        mapping = np.zeros((6, 3))
-        mapping[:3, :2] = rotation_t @ basis
-        mapping[3:, 2] = rotation_t @ up
-        projector = np.eye(6) - mapping @ np.linalg.pinv(mapping)
-        covariance = mapping @ covariance_params @ mapping.T + params.fixed_dof_variance * projector
-    covariance = 0.5 * (covariance + covariance.T)
-    u, _, vt = np.linalg.svd(transform[:3, :3])  # products of exact rotations drift ~1e-16/step
-    transform = transform.copy()
-    transform[:3, :3] = u @ vt
-    rms = float(np.sqrt(np.mean(residual.reshape(-1, 2) ** 2) * 2.0)) if len(residual) else 0.0
-    return transform, covariance, rms
+    return best
 
 
 def estimate_pose(
@@ -381,26 +327,16 @@ def estimate_pose(
             f"{count} matches ({depth_index.size} with depth), need >= {params.min_inliers}",
         )
     rng = np.random.default_rng(params.seed)
-    up = np.asarray(params.up_axis_world, dtype=float)
-    cam, world = points_camera[depth_index], points_world[depth_index]
-    if params.mode == "6dof":
-        rotation, translation = _hypotheses_6dof(cam, world, params.ransac_hypotheses, rng)
-        if prior_pose is not None:
-            rotation = np.concatenate([rotation, fallback[None, :3, :3]])
-            translation = np.concatenate([translation, fallback[None, :3, 3]])
-    else:
-        rotation, translation = _hypotheses_3dof(
-            cam, world, fallback, up, params.ransac_hypotheses, rng
-        )
-    if len(rotation) == 0:
+    prior = None if prior_pose is None else fallback
+    chunks = _hypothesis_chunks(
+        points_camera[depth_index], points_world[depth_index], params, prior, rng
+    )
+    transform = _select_hypothesis(chunks, points_world, uv, has_depth, stereo, params)
+    if transform is None:
         return PoseResult(
             False, fallback, refused.covariance, refused.inliers, np.inf, "degenerate samples"
         )
-    best, inliers = _score(
-        rotation, translation, points_world, uv, stereo, params.inlier_threshold_px
-    )
-    transform = np.eye(4)
-    transform[:3, :3], transform[:3, 3] = rotation[best], translation[best]
+    inliers = _inliers(transform, points_world, uv, stereo, params.inlier_threshold_px)
     covariance, rms = refused.covariance, np.inf
     for _ in range(2):
         if inliers.sum() < params.min_inliers:
@@ -408,9 +344,10 @@ def estimate_pose(
         transform, covariance, rms = refine_pose(
             transform, points_world[inliers], uv[inliers], stereo, params
         )
-        points_cam, pixels = _reproject(transform[:3, :3], transform[:3, 3], points_world, stereo)
-        error_sq = np.sum((pixels - uv) ** 2, axis=1)
-        inliers = (error_sq < params.inlier_threshold_px**2) & (points_cam[:, 2] > 1e-3)
+        previous = inliers
+        inliers = _inliers(transform, points_world, uv, stereo, params.inlier_threshold_px)
+        if np.array_equal(inliers, previous):  # a second refinement would repeat the first
+            break
     n_inliers = int(inliers.sum())
     if n_inliers < params.min_inliers or n_inliers < params.min_inlier_ratio * count:
         return PoseResult(

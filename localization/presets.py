@@ -46,3 +46,46 @@ def kitti_slam_params(scale: float = 1.0) -> SlamParams:
     """SLAM map-building parameters for KITTI images resized by ``scale`` [-]."""
     mapping, localizer = kitti_params(scale)
     return SlamParams(mapping=mapping, pose=localizer.pose)
+
+
+def indoor_params(
+    max_features: int = 500, pose_mode: str = "6dof"
+) -> tuple[MappingParams, LocalizerParams]:
+    """Mapping and localization parameters for indoor head-camera images (320 × 240 px, 90° FOV).
+
+    Two pyramid levels and ``max_features`` corners; depths of 0.3–10 m (a room seen from a
+    0.144 m baseline); the world's up axis is +z. ``pose_mode="3dof"`` estimates only x, y and
+    yaw, the rest coming from the predicted pose (the robot's kinematics).
+    """
+    frontend = FrontendParams(
+        features=FeatureParams(
+            num_levels=2, max_features=max_features, border_px=8, min_distance_px=4.0
+        ),
+        stereo=StereoParams(min_depth_m=0.3, max_depth_m=10.0),
+    )
+    match = MatchParams(search_radius_px=20.0, refine_radius_px=3.0)
+    mapping = MappingParams(frontend=frontend, match=match, max_point_depth_m=8.0)
+    pose = PoseParams(mode=pose_mode, up_axis_world=(0.0, 0.0, 1.0), min_inliers=10)
+    return mapping, LocalizerParams(frontend=frontend, match=match, pose=pose)
+
+
+def indoor_slam_params(
+    max_features: int = 500,
+    keyframe_translation_m: float = 0.15,
+    local_keyframes: int = 3,
+) -> SlamParams:
+    """SLAM parameters for indoor head-camera images (see :func:`indoor_params`).
+
+    Args:
+        max_features: Corners per image [-].
+        keyframe_translation_m: Camera motion that makes a keyframe [m].
+        local_keyframes: Keyframes of the tracked local map and of the adjustment window [-].
+    """
+    mapping, _ = indoor_params(max_features)
+    return SlamParams(
+        mapping=mapping,
+        pose=PoseParams(up_axis_world=(0.0, 0.0, 1.0)),
+        keyframe_translation_m=keyframe_translation_m,
+        keyframe_rotation_rad=0.1,
+        local_keyframes=local_keyframes,
+    )

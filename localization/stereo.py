@@ -2,14 +2,16 @@
 
 Two methods, selected by ``StereoParams.method``:
 
-* ``"epipolar"``: per-feature search along the epipolar line (same row of the right image) by
-  zero-mean sum of absolute differences over a square patch, vectorized over all features and
-  disparities, with a uniqueness test and parabolic sub-pixel refinement;
+* ``"epipolar"``: per-feature search along the epipolar line (same row of the right image) by the
+  sum of absolute differences of local-contrast images (each minus its ``patch_px`` box mean, so
+  a brightness offset between the cameras cancels) over a square patch, vectorized over features
+  and disparities in int16, with a uniqueness test and parabolic sub-pixel refinement;
 * ``"block_matching"``: OpenCV's dense ``StereoBM`` disparity map, sampled at the features.
 
-``bench/localization.py`` measures both on KITTI: block matching is 3-5x faster (1.9 vs 9.5 ms
-per 320 px frame) at comparable accuracy (the epipolar search has a lower median but wild outliers
-at 320 px), so block matching is the default.
+``bench/localization.py`` measures both on KITTI (one core, shared machine): at 320 × 97 px the
+epipolar search takes 0.85 ms per frame against 1.2 ms for block matching (14 vs 30 ms at full
+resolution) and localizes at least as accurately, but it accepts fewer features (the map built
+with it has less than half the points), so block matching stays the default.
 """
 
 from __future__ import annotations
@@ -34,7 +36,8 @@ class StereoParams:
         min_depth_m: Nearest accepted depth [m] (sets the largest searched disparity).
         max_depth_m: Farthest accepted depth [m] (sets the smallest searched disparity).
         patch_px: Side of the (odd) matching patch [px].
-        max_mean_abs_diff: Largest accepted mean absolute difference per pixel [gray levels].
+        max_mean_abs_diff: Largest accepted mean absolute difference per pixel of the epipolar
+            search, on local-contrast images [gray levels].
         uniqueness: The second-best cost (beyond ±1 px) must exceed the best by this fraction [-].
     """
 
@@ -93,6 +96,13 @@ def feature_disparity(
     return _epipolar_disparity(left, right, uv, d_min, d_max, params)
 
 
+def _local_contrast(image: np.ndarray, patch_px: int) -> np.ndarray:
+    """(H, W) int16 image minus its ``patch_px`` box mean (makes SAD offset-invariant)."""
+    source = image.astype(np.int16)
+    mean = cv2.blur(image, (patch_px, patch_px), borderType=cv2.BORDER_REPLICATE)
+    return source - mean.astype(np.int16)
+
+
 def _epipolar_disparity(
     left: np.ndarray,
     right: np.ndarray,
@@ -102,54 +112,70 @@ def _epipolar_disparity(
     params: StereoParams,
 ) -> np.ndarray:
     height, width = left.shape
-    radius = params.patch_px // 2
+    patch_px = params.patch_px
+    radius = patch_px // 2
     d_max = int(np.ceil(max_disparity_px))
     d_min = int(np.floor(min_disparity_px))
+    num_windows = d_max - d_min + 1
+    strip_px = num_windows + patch_px - 1
     centre = np.rint(uv).astype(np.int64)
+    inside = (
+        (centre[:, 0] >= radius)
+        & (centre[:, 0] <= width - 1 - radius)
+        & (centre[:, 1] >= radius)
+        & (centre[:, 1] <= height - 1 - radius)
+    )
     centre[:, 0] = np.clip(centre[:, 0], radius, width - 1 - radius)
     centre[:, 1] = np.clip(centre[:, 1], radius, height - 1 - radius)
-    patch = np.arange(-radius, radius + 1)
-    rows = centre[:, 1, None] + patch  # (N, p)
-    cols_left = centre[:, 0, None] + patch
-    left_f = left.astype(np.float32)
-    right_f = right.astype(np.float32)
-    left_patch = left_f[rows[:, :, None], cols_left[:, None, :]]  # (N, p, p)
-    left_patch -= left_patch.mean(axis=(1, 2), keepdims=True)
-    strip_cols = centre[:, 0, None] + np.arange(-d_max - radius, -d_min + radius + 1)
-    valid_col = strip_cols >= 0
-    strip = right_f[rows[:, :, None], np.clip(strip_cols, 0, width - 1)[:, None, :]]  # (N, p, S)
-    windows = np.lib.stride_tricks.sliding_window_view(strip, params.patch_px, axis=2)
-    # windows: (N, p, D, p) with D = d_max - d_min + 1; window j <-> disparity d_max - j
-    window_mean = windows.mean(axis=(1, 3))  # (N, D)
-    costs = np.abs(windows - window_mean[:, None, :, None] - left_patch[:, :, None, :]).sum(
-        axis=(1, 3)
-    )
-    first_valid = np.argmax(valid_col, axis=1)  # windows starting before col 0 are invalid
-    window_index = np.arange(costs.shape[1])
-    costs[window_index[None, :] < first_valid[:, None]] = np.inf
+    left_contrast = _local_contrast(left, patch_px)
+    right_contrast = _local_contrast(right, patch_px)
+    # pad the right image on the left so that every strip starts at a valid column
+    pad = d_max + radius
+    padded = np.pad(right_contrast, ((0, 0), (pad, 0)))
+    rows = centre[:, 1, None] + np.arange(-radius, radius + 1)  # (N, p)
+    left_windows = np.lib.stride_tricks.sliding_window_view(left_contrast, patch_px, axis=1)
+    right_windows = np.lib.stride_tricks.sliding_window_view(padded, strip_px, axis=1)
+    left_patch = left_windows[rows, (centre[:, 0] - radius)[:, None]]  # (N, p, p)
+    strip_start = centre[:, 0] - d_max - radius  # first strip column in the unpadded image
+    strip = right_windows[rows, (strip_start + pad)[:, None]]  # (N, p, S)
+    # costs[n, j]: SAD of the patch against the right window j <-> disparity d_max - j
+    accumulated = np.zeros((len(uv), patch_px, num_windows), dtype=np.int32)
+    difference = np.empty((len(uv), patch_px, num_windows), dtype=np.int16)
+    for column in range(patch_px):
+        np.subtract(
+            strip[:, :, column : column + num_windows],
+            left_patch[:, :, column, None],
+            out=difference,
+        )
+        np.abs(difference, out=difference)
+        accumulated += difference
+    costs = accumulated.sum(axis=1).astype(np.float64)
+    window_index = np.arange(num_windows)
+    costs[window_index[None, :] < -strip_start[:, None]] = np.inf  # windows left of column 0
     best = np.argmin(costs, axis=1)
     rows_n = np.arange(len(uv))
     best_cost = costs[rows_n, best]
-    masked = costs.copy()
-    for shift in (-1, 0, 1):
-        masked[rows_n, np.clip(best + shift, 0, costs.shape[1] - 1)] = np.inf
-    second = masked.min(axis=1)
-    inner = (best > 0) & (best < costs.shape[1] - 1)
     prev_cost = costs[rows_n, np.clip(best - 1, 0, None)]
-    next_cost = costs[rows_n, np.clip(best + 1, None, costs.shape[1] - 1)]
+    next_cost = costs[rows_n, np.clip(best + 1, None, num_windows - 1)]
+    masked = costs.copy()
+    masked[rows_n, best] = np.inf
+    masked[rows_n, np.clip(best - 1, 0, None)] = np.inf
+    masked[rows_n, np.clip(best + 1, None, num_windows - 1)] = np.inf
+    second = masked.min(axis=1)
+    inner = (best > 0) & (best < num_windows - 1)
     curvature = prev_cost - 2.0 * best_cost + next_cost
     with np.errstate(invalid="ignore", divide="ignore"):
         offset = np.where(inner & (curvature > 0), 0.5 * (prev_cost - next_cost) / curvature, 0.0)
     offset = np.clip(np.nan_to_num(offset, nan=0.0, posinf=0.0, neginf=0.0), -0.5, 0.5)
     disparity = (d_max - (best + offset)) + (uv[:, 0] - centre[:, 0])
-    area = params.patch_px**2
+    area = patch_px**2
     good = (
-        np.isfinite(best_cost)
+        inside
+        & np.isfinite(best_cost)
         & inner
         & (best_cost <= params.max_mean_abs_diff * area)
         & (second >= best_cost * (1.0 + params.uniqueness))
         & (disparity >= min_disparity_px)
-        & (np.abs(uv[:, 0] - centre[:, 0]) <= 0.5)
         & (np.abs(uv[:, 1] - centre[:, 1]) <= 0.5)
     )
     return np.where(good, disparity, 0.0)

@@ -113,13 +113,27 @@ def track_landmarks(
     if len(point_idx) < pose_params.min_inliers:
         return first_result
     matched_world, matched_uv = points_world[point_idx], frame.uv[feature_idx]
-    refined, _, _ = refine_pose(pose, matched_world, matched_uv, stereo, pose_params)
-    camera = (matched_world - refined[:3, 3]) @ refined[:3, :3]
-    error_sq = np.sum((stereo.project(camera) - matched_uv) ** 2, axis=1)
-    inliers = (error_sq < pose_params.inlier_threshold_px**2) & (camera[:, 2] > 0.1)
+    refined, covariance, rms = refine_pose(pose, matched_world, matched_uv, stereo, pose_params)
+    inliers = _reprojection_inliers(refined, matched_world, matched_uv, stereo, pose_params)
     if inliers.sum() < max(pose_params.min_inliers, first_result.num_inliers // 2):
         return first_result
-    refined, covariance, rms = refine_pose(
-        refined, matched_world[inliers], matched_uv[inliers], stereo, pose_params
-    )
+    if not inliers.all():  # else the second refinement would start at its own optimum
+        refined, covariance, rms = refine_pose(
+            refined, matched_world[inliers], matched_uv[inliers], stereo, pose_params
+        )
     return _result(PoseResult(True, refined, covariance, inliers, rms), point_idx, feature_idx)
+
+
+def _reprojection_inliers(
+    pose: np.ndarray,
+    points_world: np.ndarray,
+    uv: np.ndarray,
+    stereo: RectifiedStereo,
+    pose_params: PoseParams,
+) -> np.ndarray:
+    """(K,) mask of the points in front reprojecting within the inlier threshold [px]."""
+    camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
+    in_front = camera[:, 2] > 0.1
+    camera[~in_front, 2] = 1.0  # any value: masked out below
+    error_sq = np.sum((stereo.project(camera) - uv) ** 2, axis=1)
+    return (error_sq < pose_params.inlier_threshold_px**2) & in_front

@@ -14,6 +14,13 @@ Per control tick (200 Hz by default), in this order:
 6. at a double support, when no correction is running (t >= t2 of the previous one), the
    correction layer rewrites the future references (walking.correction).
 
+With ``CorrectionParameters(mode="drift_aware")`` (beyond the paper) every delivered estimate
+feeds the drift observer (walking.drift_observer) instead of the 10 Hz estimator; the
+correction is computed ``correction_delay_s`` after the lift-off of the first corrected step
+from the observer's world_M_odom, with the predicted drift of the landings up to t2 folded into
+Δ; after the last step, corrective steps in place settle the residual error (walking.settle),
+extending the logs.
+
 The true pose of any body is world_M_odom · (its odom pose); errors are measured on the left
 ankle in x, y (and yaw) against the ORIGINAL plan.
 """
@@ -27,7 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from sot.sensors import ConfigurationMessage, PoseEstimate, SensorPlugin
+from sot.sensors import ConfigurationMessage, EstimateStatus, SensorPlugin
 from walking.correction import (
     CorrectionParameters,
     CorrectionWindows,
@@ -35,15 +42,31 @@ from walking.correction import (
     cap_correction,
     odom_correction,
     schedule_correction,
+    schedule_in_swing,
 )
 from walking.drift import DriftModel
-from walking.errors import ParameterError, WalkingError
+from walking.drift_observer import DriftObserver
+from walking.error_estimator import ErrorEstimator, PoseHistory, StaleEstimateError
+from walking.errors import ParameterError
 from walking.executors import ReferenceExecutor, StackExecutor
-from walking.preview_control import compute_preview_gains
+from walking.preview_control import PreviewGains, compute_preview_gains
 from walking.se2 import se2_from_se3, se2_inverse, se3_from_se2, xyyaw_from_se2
 from walking.sensor_bus import BusCounters, RateTimer, SensorBus
+from walking.settle import SettleStep, plan_settle_step
 from walking.trajectory import WalkingTrajectory
 from walking.working_references import WorkingReferences
+
+__all__ = [
+    "CapPolicy",
+    "ClosedLoopParameters",
+    "ClosedLoopResult",
+    "ClosedLoopSimulation",
+    "CorrectionRecord",
+    "ErrorEstimator",
+    "PoseHistory",
+    "StaleEstimateError",
+    "fixed_cap_policy",
+]
 
 #: (references, windows, uncapped Δ_odom (3, 3), odom left ankle (3, 3), q or None) ->
 #: (capped Δ_odom (3, 3), requested δ_local (3,)).
@@ -51,10 +74,6 @@ CapPolicy = Callable[
     [WorkingReferences, CorrectionWindows, np.ndarray, np.ndarray, "np.ndarray | None"],
     tuple[np.ndarray, np.ndarray],
 ]
-
-
-class StaleEstimateError(WalkingError, LookupError):
-    """An estimate was captured before the oldest entry of the controller's history."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +86,10 @@ class ClosedLoopParameters:
         history_s: Length of the controller's pose history for latency compensation [s].
         correct: Whether the correction layer rewrites the references (False: open loop).
         correction: Cap and CoM mode of the correction layer.
+        use_vo_estimates: Also correct from visual-odometry estimates (status VO); off by
+            default: VO drifts where the map is not seen (the paper's textureless last metre).
+        max_position_sigma_m: Estimates with a larger position standard deviation are gated
+            out [m].
     """
 
     configuration_rate_hz: float = 75.0
@@ -74,126 +97,14 @@ class ClosedLoopParameters:
     history_s: float = 2.0
     correct: bool = True
     correction: CorrectionParameters = field(default_factory=CorrectionParameters)
+    use_vo_estimates: bool = False
+    max_position_sigma_m: float = 0.05
 
     def __post_init__(self) -> None:
         for name in ("configuration_rate_hz", "estimator_rate_hz", "history_s"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ParameterError(f"ClosedLoopParameters.{name}={value!r} must be finite > 0")
-
-
-class PoseHistory:
-    """Ring buffer of the controller's odom left ankle (3, 3) and configuration, per tick.
-
-    Args:
-        capacity: Number of ticks kept.
-        dt_s: Control period [s].
-        nq: Configuration size (0 when the executor has none).
-    """
-
-    def __init__(self, capacity: int, dt_s: float, nq: int) -> None:
-        self.capacity = int(capacity)
-        self.dt_s = float(dt_s)
-        self._left = np.zeros((self.capacity, 3, 3))
-        self._q = np.zeros((self.capacity, nq))
-        self._has_q = nq > 0
-        self._newest = -1
-
-    def push(self, index: int, odom_left_ankle: np.ndarray, q: np.ndarray | None) -> None:
-        """Store tick ``index`` (ticks must be pushed in order)."""
-        slot = index % self.capacity
-        self._left[slot] = odom_left_ankle
-        if self._has_q and q is not None:
-            self._q[slot] = q
-        self._newest = index
-
-    def _slot(self, time_s: float) -> int:
-        index = round(time_s / self.dt_s)
-        if index > self._newest or index < 0:
-            raise ParameterError(
-                f"time {time_s:.4f} s is not in the controller history (newest tick "
-                f"{self._newest}); estimates from the future are invalid"
-            )
-        if index <= self._newest - self.capacity:
-            raise StaleEstimateError(
-                f"estimate captured at {time_s:.4f} s is older than the history "
-                f"({self.capacity * self.dt_s:.2f} s); raise ClosedLoopParameters.history_s"
-            )
-        return index % self.capacity
-
-    def left_ankle_at(self, time_s: float) -> np.ndarray:
-        """The controller's odom left ankle (3, 3) at a past tick time."""
-        return self._left[self._slot(time_s)].copy()
-
-    def q_at(self, time_s: float) -> np.ndarray:
-        """The configuration (nq,) at a past tick time."""
-        if not self._has_q:
-            raise ParameterError("this executor has no joint configuration in its history")
-        return self._q[self._slot(time_s)].copy()
-
-
-class ErrorEstimator:
-    """Turns pose estimates into world_M_odom estimates (latency-compensated).
-
-    Args:
-        history: The controller's history.
-        robot: Robot whose kinematics give the chain camera -> left ankle (None: only
-            "left_ankle" estimates are accepted).
-    """
-
-    def __init__(self, history: PoseHistory, robot=None) -> None:
-        self.history = history
-        self.robot = robot
-        self._data = robot.model.createData() if robot is not None else None
-        self._latest: PoseEstimate | None = None
-        self.transform_odom_to_world: np.ndarray | None = None
-        self.capture_time_s: float | None = None
-        self.stale = 0
-
-    def receive(self, estimates: list[PoseEstimate]) -> None:
-        """Keep the usable estimate with the newest capture time."""
-        for estimate in estimates:
-            if not estimate.usable:
-                continue
-            if self._latest is None or estimate.capture_time_s >= self._latest.capture_time_s:
-                self._latest = estimate
-
-    def _left_ankle_world(self, estimate: PoseEstimate) -> np.ndarray:
-        if estimate.frame == "left_ankle":
-            return estimate.transform_frame_to_world
-        if self.robot is None:
-            raise ParameterError(
-                f"estimate of frame {estimate.frame!r} from {estimate.source!r} needs the robot "
-                "kinematics (camera -> left ankle); use the full-stack executor, or a plugin "
-                "measuring 'left_ankle'"
-            )
-        frames = self.robot.frames
-        names = {"camera": frames.left_camera, "left_camera": frames.left_camera}
-        if estimate.frame not in names:
-            raise ParameterError(
-                f"unknown estimate frame {estimate.frame!r}; valid: 'left_ankle', 'camera'"
-            )
-        model = self.robot.model
-        pin.framesForwardKinematics(model, self._data, self.history.q_at(estimate.capture_time_s))
-        camera = self._data.oMf[model.getFrameId(names[estimate.frame])]
-        ankle = self._data.oMf[model.getFrameId(frames.left_ankle)]
-        camera_to_ankle = (camera.inverse() * ankle).homogeneous
-        return estimate.transform_frame_to_world @ camera_to_ankle
-
-    def update(self) -> bool:
-        """Recompute world_M_odom_est from the newest estimate; True if it changed."""
-        if self._latest is None:
-            return False
-        estimate, self._latest = self._latest, None
-        try:
-            odom_left = self.history.left_ankle_at(estimate.capture_time_s)
-        except StaleEstimateError:
-            self.stale += 1
-            return False
-        world_left = se2_from_se3(self._left_ankle_world(estimate))
-        self.transform_odom_to_world = world_left @ se2_inverse(odom_left)
-        self.capture_time_s = estimate.capture_time_s
-        return True
 
 
 @dataclass(frozen=True)
@@ -207,6 +118,7 @@ class CorrectionRecord:
         applied_xyyaw: (3,) capped δ in the left ankle frame.
         t1_s: End of the first swing [s].
         t2_s: End of the second swing [s].
+        predicted_landings: Landings whose predicted drift is folded into δ ("drift_aware").
     """
 
     time_s: float
@@ -215,6 +127,7 @@ class CorrectionRecord:
     applied_xyyaw: np.ndarray
     t1_s: float
     t2_s: float
+    predicted_landings: int = 0
 
 
 @dataclass
@@ -232,6 +145,10 @@ class ClosedLoopResult:
         stale_estimates: Estimates older than the history (ignored).
         q: (N, nq) configurations (full-stack executor) or None.
         failed_ticks: Ticks where the stack failed (full-stack executor).
+        settle_steps: The corrective pairs of steps walked after the last planned step
+            ("drift_aware"),
+            their ticks appended to the logs (time_s then runs past the pattern's end).
+        settle_reason: Why the settle stopped ("" when it did not run).
     """
 
     time_s: np.ndarray
@@ -243,6 +160,8 @@ class ClosedLoopResult:
     stale_estimates: int
     q: np.ndarray | None
     failed_ticks: int = 0
+    settle_steps: list[SettleStep] = field(default_factory=list)
+    settle_reason: str = ""
 
     @property
     def left_ankle_error_m(self) -> np.ndarray:
@@ -340,77 +259,209 @@ class ClosedLoopSimulation:
         raise ParameterError(f"unknown frame {frame!r}; valid: 'left_ankle', 'camera'")
 
     def run(self) -> ClosedLoopResult:
-        """Walk the whole pattern; returns the logs."""
+        """Walk the whole pattern (then the settle steps, "drift_aware"); returns the logs."""
         refs = self.references
         params = self.parameters
-        n, dt = refs.n_samples, refs.dt_s
+        correction = params.correction
+        dt = refs.dt_s
         robot = self.executor.robot
         nq = robot.model.nq if robot is not None else 0
         history = PoseHistory(max(2, round(params.history_s / dt)), dt, nq)
-        estimator = ErrorEstimator(history, robot)
-        bus = SensorBus(self.plugins, params.configuration_rate_hz)
-        estimator_timer = RateTimer(params.estimator_rate_hz, "error estimator")
-        gains = None
-        if params.correction.com_mode == "lipm":
-            gains = compute_preview_gains(self.trajectory.parameters)
-        landing_side = {int(k): refs.sides[j + 2] for j, k in enumerate(refs.swing_end_index)}
-        errors = np.zeros((n, 3))
-        world_log = np.zeros((n, 3, 3))
-        q_log = np.zeros((n, nq)) if nq else None
-        corrections: list[CorrectionRecord] = []
-        next_allowed = 0
+        loop = _Loop(
+            history=history,
+            estimator=ErrorEstimator(
+                history,
+                robot,
+                accepted_statuses=frozenset(
+                    {EstimateStatus.TRACKING, EstimateStatus.RELOCALIZED}
+                    | ({EstimateStatus.VO} if params.use_vo_estimates else set())
+                ),
+                max_position_sigma_m=params.max_position_sigma_m,
+            ),
+            observer=DriftObserver(correction.bias_window_landings),
+            bus=SensorBus(self.plugins, params.configuration_rate_hz),
+            estimator_timer=RateTimer(params.estimator_rate_hz, "error estimator"),
+            drift_aware=params.correct and correction.mode == "drift_aware",
+        )
+        if correction.com_mode == "lipm":
+            loop.gains = compute_preview_gains(self.trajectory.parameters)
         self.executor.start(refs)
+        self._walk(refs, self._plan_left, loop, params.correct)
+        settle_steps: list[SettleStep] = []
+        settle_reason = ""
+        if loop.drift_aware and correction.settle_max_steps > 0:
+            settle_steps, settle_reason = self._settle(loop)
+        n = sum(block.shape[0] for block in loop.errors)
+        time_s = np.arange(n) * dt if n != refs.n_samples else np.asarray(self.trajectory.time_s)
+        return ClosedLoopResult(
+            time_s=time_s,
+            left_ankle_error_xyyaw=np.concatenate(loop.errors),
+            transform_odom_to_world=np.concatenate(loop.world),
+            references=refs,
+            corrections=loop.corrections,
+            counters=loop.bus.counters,
+            stale_estimates=loop.estimator.stale,
+            q=np.concatenate(loop.q) if nq else None,
+            failed_ticks=getattr(self.executor, "failed_ticks", 0),
+            settle_steps=settle_steps,
+            settle_reason=settle_reason,
+        )
+
+    def _settle(self, loop: _Loop) -> tuple[list[SettleStep], str]:
+        """Corrective pairs of steps until both feet are within tolerance (or refused)."""
+        correction = self.parameters.correction
+        walking = self.trajectory.parameters
+        gains = loop.gains if correction.com_mode == "lipm" else None
+        gains = gains or compute_preview_gains(walking)
+        plan_feet = {
+            "left": self._plan_left[-1],
+            "right": se2_from_se3(self.trajectory.right_ankle[-1]),
+        }
+        last = self.references
+        steps: list[SettleStep] = []
+        while True:
+            estimate = loop.observer.current(loop.tick - 1)
+            if estimate is None:
+                return steps, "no estimate"
+            bias, _ = loop.observer.bias_xyyaw()
+            step = plan_settle_step(last, estimate, plan_feet, bias, correction, gains)
+            if step.references is None:
+                return steps, step.reason
+            if len(steps) == correction.settle_max_steps:
+                return steps, f"settle_max_steps={correction.settle_max_steps} reached"
+            plan_left = np.broadcast_to(plan_feet["left"], (step.references.n_samples, 3, 3))
+            self._walk(step.references, plan_left, loop, correct=False)
+            steps.append(step)
+            last = step.references
+
+    def _walk(
+        self, refs: WorkingReferences, plan_left: np.ndarray, loop: _Loop, correct: bool
+    ) -> None:
+        """Run the ticks of ``refs`` (plan_left: (N, 3, 3) planned left ankle per sample)."""
+        correction = self.parameters.correction
+        n, dt = refs.n_samples, refs.dt_s
+        landing_side = {int(k): refs.sides[j + 2] for j, k in enumerate(refs.swing_end_index)}
+        delay = round(correction.correction_delay_s / dt)
+        errors = np.zeros((n, 3))
+        world = np.zeros((n, 3, 3))
+        q_log = []
+        next_allowed = 0
         for k in range(n):
-            time_s = float(k * dt)
+            tick = loop.tick
+            loop.tick += 1
+            time_s = float(tick * dt)
             state = self.executor.step(refs, k)
             self._state, self._time_s = state, time_s
             if k in landing_side:
-                foot = state.left_ankle if landing_side[k] == "left" else state.right_ankle
-                self._world_M_odom = self.drift.land(
-                    self._world_M_odom, se2_from_se3(foot), self.rng
+                foot = se2_from_se3(
+                    state.left_ankle if landing_side[k] == "left" else state.right_ankle
                 )
+                self._world_M_odom = self.drift.land(self._world_M_odom, foot, self.rng)
+                loop.observer.add_landing(tick, foot)
             odom_left = se2_from_se3(state.left_ankle)
-            true_left = self._world_M_odom @ odom_left
-            errors[k] = xyyaw_from_se2(se2_inverse(self._plan_left[k]) @ true_left)
-            world_log[k] = self._world_M_odom
-            if q_log is not None:
-                q_log[k] = state.q
-            history.push(k, odom_left, state.q)
+            errors[k] = xyyaw_from_se2(se2_inverse(plan_left[k]) @ self._world_M_odom @ odom_left)
+            world[k] = self._world_M_odom
+            if state.q is not None:
+                q_log.append(state.q)
+            loop.history.push(tick, odom_left, state.q)
             message = None if state.q is None else ConfigurationMessage(time_s, state.q.copy())
-            estimator.receive(bus.step(time_s, message))
-            if estimator_timer.due(time_s):
-                estimator.update()
-            if not params.correct or k < next_allowed or estimator.transform_odom_to_world is None:
+            delivered = loop.bus.step(time_s, message)
+            loop.estimator.receive(delivered)
+            if loop.drift_aware:
+                loop.observe(delivered, dt)
+            elif loop.estimator_timer.due(time_s):
+                loop.estimator.update()
+            if not correct or k < next_allowed:
                 continue
-            windows = schedule_correction(refs, k)
+            windows = (
+                schedule_in_swing(refs, k, delay)
+                if loop.drift_aware
+                else schedule_correction(refs, k)
+            )
             if windows is None:
                 continue
-            reference_left = se2_from_se3(refs.left_ankle[k])
-            delta = odom_correction(
-                estimator.transform_odom_to_world, self._plan_left[k], reference_left
-            )
-            capped, requested = self.cap_policy(refs, windows, delta, reference_left, state.q)
-            apply_correction(refs, windows, capped, params.correction.com_mode, gains)
-            applied = xyyaw_from_se2(se2_inverse(reference_left) @ capped @ reference_left)
-            corrections.append(
-                CorrectionRecord(
-                    time_s,
-                    float(estimator.capture_time_s),
-                    requested,
-                    applied,
-                    windows.t1_index * dt,
-                    windows.t2_index * dt,
-                )
-            )
-            next_allowed = windows.t2_index
-        return ClosedLoopResult(
-            time_s=np.asarray(self.trajectory.time_s),
-            left_ankle_error_xyyaw=errors,
-            transform_odom_to_world=world_log,
-            references=refs,
-            corrections=corrections,
-            counters=bus.counters,
-            stale_estimates=estimator.stale,
-            q=q_log,
-            failed_ticks=getattr(self.executor, "failed_ticks", 0),
+            record = self._correct(refs, windows, plan_left[k], loop, state.q, tick)
+            if record is not None:
+                loop.corrections.append(record)
+                next_allowed = windows.t2_index
+        loop.errors.append(errors)
+        loop.world.append(world)
+        if q_log:
+            loop.q.append(np.array(q_log))
+
+    def _correct(
+        self,
+        refs: WorkingReferences,
+        windows: CorrectionWindows,
+        plan_left: np.ndarray,
+        loop: _Loop,
+        q: np.ndarray | None,
+        tick: int,
+    ) -> CorrectionRecord | None:
+        """Compute, cap and apply one correction at sample ``windows.start_index``."""
+        k, dt = windows.start_index, refs.dt_s
+        reference_left = se2_from_se3(refs.left_ankle[k])
+        predicted = 0
+        if loop.drift_aware:
+            transform = loop.observer.current(tick)
+            capture_s = loop.last_capture_s
+            if transform is None:
+                return None
+            # Δ = W⁻¹ · x_plan · x_odom⁻¹ · P⁻¹, P = Π F_i B F_i⁻¹ over the landings up to t2
+            # (the corrected feet land at Δ·F_i, hence the order).
+            bias, _ = loop.observer.bias_xyyaw()
+            ends = refs.swing_end_index
+            landing = (ends > k) & (ends <= windows.t2_index)
+            feet = [
+                se2_from_se3(refs.ankle(refs.sides[j + 2])[ends[j]])
+                for j in np.flatnonzero(landing)
+            ]
+            predicted = len(feet)
+            drift = loop.observer.predict(np.eye(3), np.array(feet), bias)
+            delta = odom_correction(transform, plan_left, reference_left) @ se2_inverse(drift)
+        else:
+            transform = loop.estimator.transform_odom_to_world
+            if transform is None:
+                return None
+            capture_s = float(loop.estimator.capture_time_s)
+            delta = odom_correction(transform, plan_left, reference_left)
+        capped, requested = self.cap_policy(refs, windows, delta, reference_left, q)
+        apply_correction(refs, windows, capped, self.parameters.correction.com_mode, loop.gains)
+        applied = xyyaw_from_se2(se2_inverse(reference_left) @ capped @ reference_left)
+        return CorrectionRecord(
+            float(tick * dt),
+            capture_s,
+            requested,
+            applied,
+            windows.t1_index * dt,
+            windows.t2_index * dt,
+            predicted,
         )
+
+
+@dataclass
+class _Loop:
+    """State shared by the walked segments (main pattern, then settle steps)."""
+
+    history: PoseHistory
+    estimator: ErrorEstimator
+    observer: DriftObserver
+    bus: SensorBus
+    estimator_timer: RateTimer
+    drift_aware: bool
+    gains: PreviewGains | None = None
+    tick: int = 0
+    last_capture_s: float = -1.0
+    corrections: list[CorrectionRecord] = field(default_factory=list)
+    errors: list[np.ndarray] = field(default_factory=list)
+    world: list[np.ndarray] = field(default_factory=list)
+    q: list[np.ndarray] = field(default_factory=list)
+
+    def observe(self, delivered: list, dt_s: float) -> None:
+        """Feed every usable delivered estimate to the drift observer."""
+        for estimate in delivered:
+            transform = self.estimator.measure(estimate)
+            if transform is None:
+                continue
+            self.observer.add_measurement(round(estimate.capture_time_s / dt_s), transform)
+            self.last_capture_s = max(self.last_capture_s, estimate.capture_time_s)

@@ -24,6 +24,17 @@ at t1 and t2:
 
 After t_end every corrected trajectory keeps the full δ (all later footsteps shift); no new
 correction starts before t2 (the caller enforces it with :attr:`CorrectionWindows.t2_index`).
+
+Modes (:attr:`CorrectionParameters.mode`):
+
+* ``"paper"``: the scheme above, exactly (estimate from the 10 Hz error estimator, correction at
+  the first double-support sample allowed).
+* ``"drift_aware"`` (beyond the paper, see walking.drift_observer): the correction is computed
+  ``correction_delay_s`` after the lift-off of the first corrected step (:func:`schedule_in_swing`;
+  the first swing foot, already in the air, blends from then), so that the landing that just
+  happened is measured by the freshest estimates; the systematic drift of the landings before
+  t2 is predicted and added to δ (it counts toward the cap); after the last step, pairs of
+  corrective steps in place settle a residual error above a tolerance (walking.settle).
 """
 
 from __future__ import annotations
@@ -47,6 +58,7 @@ from walking.se2 import (
 from walking.working_references import WorkingReferences
 
 COM_MODES = ("cubic", "lipm")
+CORRECTION_MODES = ("paper", "drift_aware")
 
 
 @dataclass(frozen=True)
@@ -59,21 +71,60 @@ class CorrectionParameters:
         cap_yaw_rad: Largest heading correction per correction [rad] (paper config: 0.05).
         com_mode: "cubic" (the paper's Δ on the CoM) or "lipm" (preview-control response of
             the CoM to the corrected ZMP reference).
+        mode: "paper" (the paper's scheme exactly) or "drift_aware" (fresh estimates, predicted
+            drift, final settle; see the module docstring).
+        correction_delay_s: "drift_aware": delay after the first corrected lift-off at which the
+            correction is computed [s] (>= 0, shorter than a single support minus 0.2 s).
+        bias_window_landings: "drift_aware": the drift-bias estimate is the mean of the measured
+            landing drifts, then an exponential average over this many landings (>= 1).
+        settle_tolerance_m: "drift_aware": a foot farther than this from its planned final pose
+            (x-y) after the last step is stepped again [m] (> 0).
+        settle_max_steps: "drift_aware": most corrective pairs of steps after the walk (0: no
+            settle).
+        settle_min_zmp_margin_m: "drift_aware": a corrective step is walked only if the ZMP of
+            its pattern stays this far inside the support polygon [m] (>= 0).
     """
 
     cap_x_m: float = 0.02
     cap_y_m: float = 0.02
     cap_yaw_rad: float = 0.05
     com_mode: str = "cubic"
+    mode: str = "drift_aware"
+    correction_delay_s: float = 0.1
+    bias_window_landings: int = 20
+    settle_tolerance_m: float = 0.01
+    settle_max_steps: int = 2
+    settle_min_zmp_margin_m: float = 0.01
 
     def __post_init__(self) -> None:
-        for name in ("cap_x_m", "cap_y_m", "cap_yaw_rad"):
+        for name in (
+            "cap_x_m",
+            "cap_y_m",
+            "cap_yaw_rad",
+            "correction_delay_s",
+            "settle_tolerance_m",
+            "settle_min_zmp_margin_m",
+        ):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ParameterError(f"CorrectionParameters.{name}={value!r} must be finite, >= 0")
         if self.com_mode not in COM_MODES:
             raise ParameterError(
                 f"CorrectionParameters.com_mode={self.com_mode!r} is unknown; valid: {COM_MODES}"
+            )
+        if self.mode not in CORRECTION_MODES:
+            raise ParameterError(
+                f"CorrectionParameters.mode={self.mode!r} is unknown; valid: {CORRECTION_MODES}"
+            )
+        for name, low in (("bias_window_landings", 1), ("settle_max_steps", 0)):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < low:
+                raise ParameterError(
+                    f"CorrectionParameters.{name}={value!r} must be an integer >= {low}"
+                )
+        if not self.settle_tolerance_m > 0:
+            raise ParameterError(
+                f"CorrectionParameters.settle_tolerance_m={self.settle_tolerance_m!r} must be > 0"
             )
 
     @property
@@ -90,7 +141,8 @@ class CorrectionWindows:
         start_index: Sample t at which the correction is computed (double support).
         first_step: Index j of the next step (the first swing).
         first_side: Side of the first swing foot.
-        first_lift_index: Lift-off of the first swing foot (>= start_index).
+        first_lift_index: Start of the first swing foot's blend: its lift-off (>= start_index),
+            or start_index when the correction starts during that swing (schedule_in_swing).
         t1_index: Touch-down of the first swing foot (end of the next step).
         other_side: Side of the other foot.
         other_lift_index: Lift-off of the other foot (step j + 1).
@@ -156,6 +208,45 @@ def schedule_correction(references: WorkingReferences, index: int) -> Correction
         first_step=j,
         first_side=sides[j + 2],
         first_lift_index=int(starts[j]),
+        t1_index=int(ends[j]),
+        other_side=sides[j + 3],
+        other_lift_index=int(starts[j + 1]),
+        t2_index=int(ends[j + 1]),
+    )
+
+
+def schedule_in_swing(
+    references: WorkingReferences, index: int, delay_samples: int
+) -> CorrectionWindows | None:
+    """Windows of a correction computed ``delay_samples`` after a lift-off, or None.
+
+    The "drift_aware" timing: at sample ``index = lift-off of step j + delay_samples`` (the first
+    swing foot is in the air, or at its lift-off pose when the delay is 0), with step j + 1
+    still to come. The first swing foot blends over [index, t1], the other over its own swing,
+    so a foot never moves while in contact.
+
+    Raises:
+        ParameterError: ``index`` outside the samples, or a negative delay or one reaching the
+            touch-down.
+    """
+    if index < 0 or index >= references.n_samples:
+        raise ParameterError(f"sample index {index} outside [0, {references.n_samples})")
+    starts, ends = references.swing_start_index, references.swing_end_index
+    if delay_samples < 0 or delay_samples >= int(np.min(ends - starts)):
+        raise ParameterError(
+            f"delay_samples={delay_samples} must be in [0, {int(np.min(ends - starts))}) (the "
+            "correction must start before the first swing foot lands); lower correction_delay_s"
+        )
+    matches = np.flatnonzero(starts + delay_samples == index)
+    if matches.size == 0 or matches[0] + 1 >= starts.size:
+        return None
+    j = int(matches[0])
+    sides = references.sides
+    return CorrectionWindows(
+        start_index=int(index),
+        first_step=j,
+        first_side=sides[j + 2],
+        first_lift_index=int(index),
         t1_index=int(ends[j]),
         other_side=sides[j + 3],
         other_lift_index=int(starts[j + 1]),

@@ -36,7 +36,7 @@ class HQPSettings:
     freeze_tol: float = 1e-9
     satisfied_tol: float = 1e-7
     active_tol: float = 1e-7
-    qp_eps_abs: float = 1e-11
+    qp_eps_abs: float = 1e-10
     qp_max_iter: int = 10_000
 
     def __post_init__(self) -> None:

@@ -43,7 +43,7 @@ _CHAINS: dict[str, tuple[str, ...]] = {
     "auto": ("cascade", "quadprog", "proxsuite"),
     "cascade": ("cascade", "quadprog", "proxsuite"),
     "proxsuite": ("proxsuite", "quadprog", "cascade"),
-    "quadprog": ("quadprog", "proxsuite", "cascade"),
+    "quadprog": ("quadprog", "cascade", "proxsuite"),
     "daqp": ("daqp", "cascade", "quadprog"),
 }
 

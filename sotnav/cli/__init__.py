@@ -17,7 +17,7 @@ from sot.errors import SotError
 from walking.errors import WalkingError
 
 #: Subcommand modules, in the order ``--help`` lists them. Each defines ``register(subparsers)``.
-SUBCOMMANDS: tuple[str, ...] = ("walk", "play", "map", "localize")
+SUBCOMMANDS: tuple[str, ...] = ("walk", "play", "map", "localize", "demo")
 
 USER_ERRORS: tuple[type[BaseException], ...] = (
     SotError,

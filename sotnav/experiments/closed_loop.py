@@ -47,7 +47,8 @@ def simulate(
         seed: Seed of the drift and of the sensor noise.
         sensor: "mocap" (closed loop) or "none" (open loop).
         drift: Execution-error model (default: about 1 cm per step).
-        correction: Cap and CoM mode of the correction layer.
+        correction: Cap, CoM mode and mode ("drift_aware" by default, "paper") of the
+            correction layer.
         ik: Execute through the full HRP-2 walking stack instead of the references.
         mocap: Motion-capture characteristics.
 
@@ -86,7 +87,8 @@ class SweepResult:
         open_final_m: (S,) open-loop final errors [m].
         closed_final_m: (S,) closed-loop final errors [m].
         open_error_m: (S, N) open-loop error against time [m].
-        closed_error_m: (S, N) closed-loop error against time [m].
+        closed_error_m: (S, N) closed-loop error against time [m]; runs shorter than N (no
+            settle steps) hold their final error.
         corrections: (S,) number of corrections of each closed-loop run.
     """
 
@@ -121,15 +123,23 @@ def sweep(
         raise ParameterError("sweep needs at least one seed")
     open_runs = [simulate(trajectory, s, "none", drift, correction) for s in seeds]
     closed_runs = [simulate(trajectory, s, "mocap", drift, correction) for s in seeds]
+    runs = open_runs + closed_runs
+    n = max(r.time_s.size for r in runs)  # settle steps extend some closed-loop runs
+    errors = np.stack([_hold_last(r.left_ankle_error_m, n) for r in runs])
     return SweepResult(
         seeds=np.asarray(seeds),
-        time_s=np.asarray(trajectory.time_s),
+        time_s=np.arange(n) * trajectory.parameters.dt_s,
         open_final_m=np.array([r.final_error_m for r in open_runs]),
         closed_final_m=np.array([r.final_error_m for r in closed_runs]),
-        open_error_m=np.stack([r.left_ankle_error_m for r in open_runs]),
-        closed_error_m=np.stack([r.left_ankle_error_m for r in closed_runs]),
+        open_error_m=errors[: len(seeds)],
+        closed_error_m=errors[len(seeds) :],
         corrections=np.array([len(r.corrections) for r in closed_runs]),
     )
+
+
+def _hold_last(values: np.ndarray, n: int) -> np.ndarray:
+    """(n,) ``values`` extended by its last value (the robot stands after its last step)."""
+    return np.concatenate([values, np.full(n - values.size, values[-1])])
 
 
 def plot_sweep(result: SweepResult, path: Path, title: str = "") -> Path:

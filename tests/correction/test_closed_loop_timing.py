@@ -14,6 +14,7 @@ from walking.closed_loop import (
     ErrorEstimator,
     PoseHistory,
 )
+from walking.correction import CorrectionParameters
 from walking.drift import DriftModel
 from walking.errors import ParameterError
 from walking.mocap import MocapParameters, MotionCapturePlugin
@@ -29,11 +30,13 @@ PERFECT = MocapParameters(
 )
 
 
-def _simulate(walk, correct, drift, mocap=PERFECT, seed=0, offset=None):
+def _simulate(walk, correct, drift, mocap=PERFECT, seed=0, offset=None, mode="paper"):
     sim = ClosedLoopSimulation(
         walk,
         drift=drift,
-        parameters=ClosedLoopParameters(correct=correct),
+        parameters=ClosedLoopParameters(
+            correct=correct, correction=CorrectionParameters(mode=mode)
+        ),
         seed=seed,
         initial_transform_odom_to_world=offset,
     )
@@ -54,9 +57,10 @@ def test_open_loop_drift_misses_the_goal_and_is_seeded(long_walk):
     assert first.corrections == []
 
 
-def test_closed_loop_beats_open_loop(long_walk):
-    closed = _simulate(long_walk, True, DriftModel(), MocapParameters(), seed=1)
-    open_loop = _simulate(long_walk, False, DriftModel(), MocapParameters(), seed=1)
+@pytest.mark.parametrize("mode", ["paper", "drift_aware"])
+def test_closed_loop_beats_open_loop(long_walk, mode):
+    closed = _simulate(long_walk, True, DriftModel(), MocapParameters(), seed=1, mode=mode)
+    open_loop = _simulate(long_walk, False, DriftModel(), MocapParameters(), seed=1, mode=mode)
     assert closed.final_error_m < 0.04 < open_loop.final_error_m
     assert len(closed.corrections) >= 6
 
@@ -129,16 +133,19 @@ def test_estimates_older_than_the_history_are_ignored_and_future_ones_rejected()
     for k in range(50):
         history.push(k, np.eye(3), None)
     estimator = ErrorEstimator(history)
-    old = PoseEstimate("m", "left_ankle", 0.01, 0.0, np.eye(4), np.eye(6), EstimateStatus.TRACKING)
+    old = PoseEstimate(
+        "m", "left_ankle", 0.01, 0.0, np.eye(4), 1e-6 * np.eye(6), EstimateStatus.TRACKING
+    )
     estimator.receive([old])
     assert not estimator.update() and estimator.stale == 1
     with pytest.raises(ParameterError, match="future"):
         history.left_ankle_at(1.0)
 
 
-def test_mocap_dropouts_and_latency_do_not_break_the_loop(short_walk):
+@pytest.mark.parametrize("mode", ["paper", "drift_aware"])
+def test_mocap_dropouts_and_latency_do_not_break_the_loop(short_walk, mode):
     noisy = MocapParameters(rate_hz=120.0, latency_s=0.08, dropout_probability=0.6)
-    result = _simulate(short_walk, True, DriftModel(), noisy, seed=2)
+    result = _simulate(short_walk, True, DriftModel(), noisy, seed=2, mode=mode)
     counters = result.counters
     assert counters.dropouts > 0.4 * counters.captures
     assert counters.delivered > 0 and counters.delivered + counters.dropouts <= counters.captures
@@ -159,7 +166,26 @@ def test_camera_estimates_need_the_kinematics():
     history = PoseHistory(100, 0.005, 0)
     history.push(0, np.eye(3), None)
     estimator = ErrorEstimator(history)
-    camera = PoseEstimate("v", "camera", 0.0, 0.0, np.eye(4), np.eye(6), EstimateStatus.TRACKING)
+    camera = PoseEstimate(
+        "v", "camera", 0.0, 0.0, np.eye(4), 1e-6 * np.eye(6), EstimateStatus.TRACKING
+    )
     estimator.receive([camera])
     with pytest.raises(ParameterError, match="kinematics"):
         estimator.update()
+
+
+def test_gating_rejects_vo_and_uncertain_estimates():
+    history = PoseHistory(100, 0.005, 0)
+    for k in range(50):
+        history.push(k, np.eye(3), None)
+    estimator = ErrorEstimator(history)
+    good = 1e-6 * np.eye(6)
+    vo = PoseEstimate("v", "left_ankle", 0.1, 0.0, np.eye(4), good, EstimateStatus.VO)
+    vague = PoseEstimate(
+        "v", "left_ankle", 0.1, 0.0, np.eye(4), 0.01 * np.eye(6), EstimateStatus.TRACKING
+    )
+    estimator.receive([vo, vague])
+    assert estimator.rejected == 2 and not estimator.update()
+    fine = PoseEstimate("v", "left_ankle", 0.1, 0.0, np.eye(4), good, EstimateStatus.TRACKING)
+    estimator.receive([fine])
+    assert estimator.update()

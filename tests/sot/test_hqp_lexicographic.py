@@ -22,7 +22,7 @@ SEEDS = range(260)
 #: working in double precision can be held to 1e-6 on them. At least MIN_VERIFIED remain.
 MIN_VERIFIED = 200
 CONDITION_TOL = 1e-7
-#: Relative agreement of each level cost. proxqp is iterative (stops at eps_abs = 1e-11 on its
+#: Relative agreement of each level cost. proxqp is iterative (stops at eps_abs = 1e-10 on its
 #: KKT residual) and daqp's hierarchical mode softens each level with rho_soft = 1e-6, so both
 #: are held to 1e-5; the active-set cascades to 1e-6.
 BACKEND_TOLERANCE = {"cascade": 1e-6, "quadprog": 1e-6, "daqp": 1e-5, "proxsuite": 1e-5}
@@ -110,7 +110,7 @@ def test_level_costs_match_reference(cases, backend: str) -> None:
 
 
 def test_proxsuite_cascade_matches_reference_on_a_subset(cases) -> None:
-    """proxqp at eps_abs 1e-11 is ~20x slower than the active-set cascades: 60 seeds here."""
+    """proxqp (iterative) is much slower than the active-set cascades: 60 seeds here."""
     check_against_reference(cases[:60], "proxsuite")
 
 

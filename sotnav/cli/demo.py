@@ -1,0 +1,52 @@
+"""``sotnav demo``: the paper's experiment end to end (map, walk with vision, ball on the shelf)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "demo",
+        help="the paper's experiment: map the room, walk to the shelf with vision, drop the ball",
+        description="Build (or read from the cache) the SLAM map of the room, walk HRP-2 to the "
+        "shelf with ~1 cm/step drift in open loop, closed loop with the head-camera localizer "
+        "and closed loop with a motion capture, place the hand over the shelf and release the "
+        "ball. Writes metrics.json, localization.png, errors.png and playback.html.",
+    )
+    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
+    parser.add_argument("--seed", type=int, default=0, help="first drift seed (default 0)")
+    parser.add_argument("--seeds", type=int, default=1, help="number of seeds (default 1)")
+    parser.add_argument(
+        "--quick", action="store_true", help="short version: 0.35 m walk, small map (for tests)"
+    )
+    parser.add_argument("--no-playback", action="store_true", help="do not write playback.html")
+    parser.add_argument(
+        "--reference-executor",
+        action="store_true",
+        help="open-loop and mocap runs on the reference-level executor (faster multi-seed runs; "
+        "the vision run always uses the full IK)",
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from sotnav.experiments.demo import run_demo
+    from sotnav.experiments.paper import DemoParameters
+
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    params = DemoParameters.quick() if args.quick else DemoParameters()
+    if args.reference_executor:
+        params = replace(params, full_ik=False)
+    seeds = list(range(args.seed, args.seed + args.seeds))
+    output = run_demo(params, args.out, seeds, playback=not args.no_playback)
+    print(output.table)
+    for path in output.files:
+        print(f"wrote {path}")
+    return 0

@@ -1,0 +1,262 @@
+"""The mapping run: HRP-2 walks the room with its cameras on; SLAM builds the prior map.
+
+The robot walks the experiment's corridor (start -> goal, planned with the world's obstacles)
+through the full walking stack, without drift, so its odom frame is the world. Stereo pairs are
+rendered at the true camera poses every ``frame_step_ticks`` control ticks and given to
+:func:`localization.slam.build_map_by_slam` with no pose: the world frame of the map is fixed
+by the known start camera pose only (``initial_pose``). The map's error against the truth is
+measured afterwards (keyframe camera positions, and map points against the rendered depth).
+
+Maps are cached under ``$SOTNAV_CACHE/maps`` (default ``~/.cache/sotnav/maps``), keyed by a
+hash of the world file contents and of the mapping parameters.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from localization.errors import LocalizationError
+from localization.map_io import load_map, map_to_bytes
+from localization.presets import indoor_slam_params
+from localization.prior_map import PriorMap
+from localization.slam import build_map_by_slam
+from robots import load_robot
+from sotnav.experiments.head_cameras import HeadCameras
+from sotnav.experiments.walk_plan import PaperWalkParameters, plan_paper_walk
+from sotnav.playback.fileio import write_atomically
+from sotnav.world import World, WorldRenderer
+from walking.whole_body import WalkingStack
+
+CACHE_FORMAT = 1  # bump when the cached content or its meaning changes
+
+
+@dataclass(frozen=True)
+class MappingRunParameters:
+    """Settings of the mapping run.
+
+    Attributes:
+        walk: The walk (planning and gaze) of the mapping run.
+        frame_step_ticks: Control ticks between two SLAM frames [-] (24 ticks = 0.12 s).
+        max_features: Corners per image of the SLAM front end [-].
+        keyframe_translation_m: Camera motion that makes a keyframe [m].
+        local_keyframes: Keyframes of the tracked local map and adjustment window [-].
+        depth_check_keyframes: Keyframes whose rendered depth checks the map points [-].
+    """
+
+    walk: PaperWalkParameters = field(default_factory=PaperWalkParameters)
+    frame_step_ticks: int = 24
+    max_features: int = 800
+    keyframe_translation_m: float = 0.15
+    local_keyframes: int = 3
+    depth_check_keyframes: int = 8
+
+    def __post_init__(self) -> None:
+        if self.frame_step_ticks < 1 or self.max_features < 50 or self.local_keyframes < 1:
+            raise ValueError(
+                "MappingRunParameters: need frame_step_ticks >= 1, max_features >= 50 and "
+                f"local_keyframes >= 1, got {self.frame_step_ticks}, {self.max_features}, "
+                f"{self.local_keyframes}"
+            )
+        if self.depth_check_keyframes < 1:
+            raise ValueError("MappingRunParameters.depth_check_keyframes must be >= 1")
+
+
+@dataclass(frozen=True)
+class MapError:
+    """The map against the truth (all in metres).
+
+    Attributes:
+        keyframe_position_mean_m: Mean keyframe camera position error [m].
+        keyframe_position_max_m: Largest keyframe camera position error [m].
+        frame_position_mean_m: Mean position error over every SLAM frame [m].
+        point_depth_median_m: Median |map point depth − rendered depth| in checked keyframes [m].
+        point_depth_p90_m: 90th percentile of the same [m].
+        num_points: Map points [-].
+        num_keyframes: Keyframes [-].
+        num_frames: SLAM frames [-].
+        build_s: Wall time of the mapping run (walk, rendering and SLAM) [s].
+    """
+
+    keyframe_position_mean_m: float
+    keyframe_position_max_m: float
+    frame_position_mean_m: float
+    point_depth_median_m: float
+    point_depth_p90_m: float
+    num_points: int
+    num_keyframes: int
+    num_frames: int
+    build_s: float
+
+
+@dataclass(frozen=True)
+class RoomMap:
+    """A prior map of a room with its error report.
+
+    Attributes:
+        prior_map: The SLAM map.
+        error: Its error against the truth.
+        cached: Whether it was read from the cache.
+        path: The cache file.
+    """
+
+    prior_map: PriorMap
+    error: MapError
+    cached: bool
+    path: Path
+
+
+def cache_directory() -> Path:
+    """``$SOTNAV_CACHE/maps``, or ``~/.cache/sotnav/maps``."""
+    root = os.environ.get("SOTNAV_CACHE")
+    base = Path(root) if root else Path.home() / ".cache" / "sotnav"
+    return base / "maps"
+
+
+def map_cache_key(world: World, params: MappingRunParameters) -> str:
+    """Hash (hex, 24 characters) of the world file contents and the mapping parameters.
+
+    Raises:
+        ValueError: If the world was not loaded from a file (nothing to hash).
+    """
+    if world.source_path is None:
+        raise ValueError(
+            f"world {world.name!r} has no source file; load it with sotnav.world.load_world"
+        )
+    digest = hashlib.sha256()
+    digest.update(f"sotnav-map-cache/{CACHE_FORMAT}\n".encode())
+    digest.update(Path(world.source_path).read_bytes())
+    digest.update(json.dumps(asdict(params), sort_keys=True, default=str).encode())
+    return digest.hexdigest()[:24]
+
+
+def _positions_error(estimated: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(estimated[:, :3, 3] - truth[:, :3, 3], axis=1)
+
+
+def _point_depth_errors(
+    prior_map: PriorMap, true_poses: np.ndarray, renderer: WorldRenderer, count: int
+) -> np.ndarray:
+    """|depth of each observed map point in the TRUE keyframe camera − rendered depth| [m]."""
+    errors = []
+    picks = np.unique(np.linspace(0, prior_map.num_keyframes - 1, count).round().astype(int))
+    cam = renderer.camera
+    for k in picks:
+        rows = slice(prior_map.keyframe_offsets[k], prior_map.keyframe_offsets[k + 1])
+        points = prior_map.points_world[prior_map.observation_point[rows]]
+        pose = true_poses[k]
+        visible = cam.visibility(points, pose)
+        if not np.any(visible):
+            continue
+        depth_image = renderer.render(pose, with_depth=True).depth_m
+        uv = cam.project(points[visible], pose)
+        z = cam.points_in_camera(points[visible], pose)[:, 2]
+        cols = np.clip(np.rint(uv[:, 0]).astype(int), 0, cam.width - 1)
+        rows_px = np.clip(np.rint(uv[:, 1]).astype(int), 0, cam.height - 1)
+        rendered = depth_image[rows_px, cols]
+        finite = np.isfinite(rendered)
+        errors.append(np.abs(z[finite] - rendered[finite]))
+    return np.concatenate(errors) if errors else np.zeros(0)
+
+
+def build_room_map(
+    world: World,
+    params: MappingRunParameters,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[PriorMap, MapError]:
+    """Walk the mapping run, render the stereo pairs and build the map by SLAM (no cache).
+
+    Args:
+        world: The room.
+        params: Mapping-run settings.
+        progress: Called with (frames done, frames total).
+
+    Raises:
+        SlamError: If SLAM loses track (too little texture along the path).
+    """
+    import time
+
+    start = time.perf_counter()
+    robot = load_robot("hrp2")
+    cameras = HeadCameras(robot)
+    walk = plan_paper_walk(world, params.walk)
+    stack = WalkingStack(robot, gaze_point_world=np.asarray(params.walk.gaze_point_world))
+    log = stack.track(walk.trajectory)
+    q_frames = log.q[:: params.frame_step_ticks]
+    poses = np.array([cameras.transforms(q) for q in q_frames])  # (F, 2, 4, 4)
+    renderer = WorldRenderer(world, cameras.camera)
+    total = len(poses)
+
+    def pairs():
+        for index, (left, right) in enumerate(poses):
+            view = renderer.render_stereo(left, right)
+            yield index, view.left.image, view.right.image
+
+    def on_frame(frame_id: int) -> None:
+        if progress is not None:
+            progress(frame_id + 1, total)
+
+    slam_params = indoor_slam_params(
+        params.max_features, params.keyframe_translation_m, params.local_keyframes
+    )
+    result = build_map_by_slam(
+        pairs(), cameras.stereo, slam_params, initial_pose=poses[0, 0], progress=on_frame
+    )
+    prior_map = result.prior_map
+    true_left = poses[:, 0]
+    keyframe_error = _positions_error(prior_map.keyframe_poses, true_left[prior_map.keyframe_ids])
+    frame_error = _positions_error(result.poses, true_left[result.frame_ids])
+    depth_error = _point_depth_errors(
+        prior_map, true_left[prior_map.keyframe_ids], renderer, params.depth_check_keyframes
+    )
+    if depth_error.size == 0:
+        depth_error = np.array([np.inf])
+    error = MapError(
+        keyframe_position_mean_m=float(keyframe_error.mean()),
+        keyframe_position_max_m=float(keyframe_error.max()),
+        frame_position_mean_m=float(frame_error.mean()),
+        point_depth_median_m=float(np.median(depth_error)),
+        point_depth_p90_m=float(np.percentile(depth_error, 90)),
+        num_points=int(prior_map.num_points),
+        num_keyframes=int(prior_map.num_keyframes),
+        num_frames=len(result.frame_ids),
+        build_s=time.perf_counter() - start,
+    )
+    return prior_map, error
+
+
+def load_or_build_room_map(
+    world: World,
+    params: MappingRunParameters,
+    cache_dir: Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    log: Callable[[str], None] = print,
+) -> RoomMap:
+    """The cached map of ``world`` for ``params``, built (and cached) when missing or corrupt.
+
+    The map and its error report are stored side by side (``<key>.map``, ``<key>.json``), each
+    written atomically; the report is written last, so a map without report is rebuilt.
+    """
+    directory = cache_dir or cache_directory()
+    key = map_cache_key(world, params)
+    map_path = directory / f"{world.name}-{key}.map"
+    report_path = map_path.with_suffix(".json")
+    if map_path.exists() and report_path.exists():
+        try:
+            prior_map = load_map(map_path)
+            error = MapError(**json.loads(report_path.read_text(encoding="utf-8")))
+            return RoomMap(prior_map, error, True, map_path)
+        except (LocalizationError, ValueError, TypeError, OSError) as problem:
+            log(f"map cache entry {map_path} is unreadable ({problem}); rebuilding it")
+    prior_map, error = build_room_map(world, params, progress)
+    payload = map_to_bytes(prior_map)
+    write_atomically(map_path, lambda stream: stream.write(payload))
+    report = json.dumps(asdict(error), indent=2).encode()
+    write_atomically(report_path, lambda stream: stream.write(report))
+    return RoomMap(prior_map, error, False, map_path)

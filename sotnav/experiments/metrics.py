@@ -1,0 +1,227 @@
+"""The metrics of ``sotnav demo`` (``metrics.json``) and their JSON schema.
+
+``metrics_of`` turns the outcomes into a flat dictionary. Timing fields (``TIMING_FIELDS``) vary
+between runs on the same seed; every other field is deterministic for a given seed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sot.sensors import EstimateStatus
+from sotnav.experiments.mapping_run import MapError
+from sotnav.experiments.paper import SeedOutcome
+from sotnav.experiments.walk import zmp_margins_m
+from sotnav.experiments.walk_plan import PlannedWalk
+
+#: Fields that depend on the machine's speed (excluded from the determinism check).
+TIMING_FIELDS = (
+    "localization_rate_hz",
+    "localization_compute_mean_s",
+    "localization_compute_max_s",
+    "localization_over_budget_frames",
+    "control_tick_median_us",
+    "render_pairs_per_s",
+    "map_build_s",
+    "map_cached",
+    "wall_s",
+)
+
+_NUMBER = {"type": "number"}
+_NONNEG = {"type": "number", "minimum": 0}
+_COUNT = {"type": "integer", "minimum": 0}
+_NUMBER_LIST = {"type": "array", "items": _NONNEG}
+
+#: JSON schema of ``metrics.json``.
+METRICS_SCHEMA: dict[str, Any] = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "title": "sotnav demo metrics",
+    "type": "object",
+    "required": [
+        "final_error_m",
+        "open_loop_final_error_m",
+        "mocap_closed_loop_final_error_m",
+        "localization_mean_error_m",
+        "localization_max_error_m",
+        "localization_rate_hz",
+        "lost_frames",
+        "control_tick_median_us",
+        "zmp_margin_min_m",
+        "steps",
+        "distance_m",
+        "ball_on_shelf",
+        "seed",
+        "map",
+    ],
+    "properties": {
+        "final_error_m": _NONNEG,
+        "open_loop_final_error_m": _NONNEG,
+        "mocap_closed_loop_final_error_m": _NONNEG,
+        "localization_mean_error_m": {"type": ["number", "null"], "minimum": 0},
+        "localization_max_error_m": {"type": ["number", "null"], "minimum": 0},
+        "localization_rate_hz": {"type": "number", "exclusiveMinimum": 0},
+        "localization_frames": _COUNT,
+        "lost_frames": _COUNT,
+        "vo_frames": _COUNT,
+        "localization_compute_mean_s": _NONNEG,
+        "localization_compute_max_s": _NONNEG,
+        "localization_latency_budget_s": {"type": ["number", "null"], "minimum": 0},
+        "localization_over_budget_frames": _COUNT,
+        "corrections": _COUNT,
+        "control_tick_median_us": {"type": "number", "exclusiveMinimum": 0},
+        "zmp_margin_min_m": _NUMBER,
+        "steps": {"type": "integer", "minimum": 1},
+        "distance_m": {"type": "number", "exclusiveMinimum": 0},
+        "ball_on_shelf": {"type": "boolean"},
+        "open_loop_ball_on_shelf": {"type": "boolean"},
+        "mocap_ball_on_shelf": {"type": "boolean"},
+        "hand_reachable": {"type": "boolean"},
+        "hand_error_m": _NONNEG,
+        "ball_miss_m": _NONNEG,
+        "open_loop_ball_miss_m": _NONNEG,
+        "stack_failed_ticks": _COUNT,
+        "render_pairs_per_s": _NONNEG,
+        "seed": _COUNT,
+        "wall_s": _NONNEG,
+        "map": {
+            "type": "object",
+            "required": [
+                "keyframe_position_mean_m",
+                "keyframe_position_max_m",
+                "point_depth_median_m",
+                "num_points",
+                "num_keyframes",
+            ],
+            "properties": {
+                "keyframe_position_mean_m": _NONNEG,
+                "keyframe_position_max_m": _NONNEG,
+                "frame_position_mean_m": _NONNEG,
+                "point_depth_median_m": _NONNEG,
+                "point_depth_p90_m": _NONNEG,
+                "num_points": _COUNT,
+                "num_keyframes": _COUNT,
+                "num_frames": _COUNT,
+                "build_s": _NONNEG,
+            },
+        },
+        "map_build_s": _NONNEG,
+        "map_cached": {"type": "boolean"},
+        "seeds": {
+            "type": "object",
+            "required": [
+                "seeds",
+                "final_error_m",
+                "open_loop_final_error_m",
+                "ball_on_shelf_count",
+                "open_loop_ball_on_shelf_count",
+            ],
+            "properties": {
+                "seeds": {"type": "array", "items": _COUNT},
+                "final_error_m": _NUMBER_LIST,
+                "open_loop_final_error_m": _NUMBER_LIST,
+                "mocap_closed_loop_final_error_m": _NUMBER_LIST,
+                "localization_mean_error_m": {
+                    "type": "array",
+                    "items": {"type": ["number", "null"], "minimum": 0},
+                },
+                "ball_on_shelf_count": _COUNT,
+                "open_loop_ball_on_shelf_count": _COUNT,
+                "mocap_ball_on_shelf_count": _COUNT,
+            },
+        },
+    },
+}
+
+
+def _map_block(error: MapError) -> dict[str, Any]:
+    return {
+        "keyframe_position_mean_m": error.keyframe_position_mean_m,
+        "keyframe_position_max_m": error.keyframe_position_max_m,
+        "frame_position_mean_m": error.frame_position_mean_m,
+        "point_depth_median_m": error.point_depth_median_m,
+        "point_depth_p90_m": error.point_depth_p90_m,
+        "num_points": error.num_points,
+        "num_keyframes": error.num_keyframes,
+        "num_frames": error.num_frames,
+        "build_s": error.build_s,
+    }
+
+
+def seed_metrics(
+    outcome: SeedOutcome,
+    walk: PlannedWalk,
+    latency_budget_s: float | None,
+) -> dict[str, Any]:
+    """Headline figures of one seed (vision closed loop, open loop and mocap)."""
+    runs = outcome.runs
+    vision = runs["vision"]
+    log = outcome.vision
+    usable = log.usable()
+    errors = log.position_errors_xy_m()[usable]
+    compute = np.asarray(log.compute_s)
+    render = np.asarray(log.render_s)
+    statuses = log.status
+    ticks = np.concatenate([r.tick_s for r in runs.values() if r.tick_s.size])
+    return {
+        "final_error_m": vision.result.final_error_m,
+        "open_loop_final_error_m": runs["open_loop"].result.final_error_m,
+        "mocap_closed_loop_final_error_m": runs["mocap"].result.final_error_m,
+        "localization_mean_error_m": float(errors.mean()) if errors.size else None,
+        "localization_max_error_m": float(errors.max()) if errors.size else None,
+        "localization_rate_hz": float(1.0 / compute.mean()),
+        "localization_frames": len(statuses),
+        "lost_frames": int(sum(s is EstimateStatus.LOST for s in statuses)),
+        "vo_frames": int(sum(s is EstimateStatus.VO for s in statuses)),
+        "localization_compute_mean_s": float(compute.mean()),
+        "localization_compute_max_s": float(compute.max()),
+        "localization_latency_budget_s": latency_budget_s,
+        "localization_over_budget_frames": outcome.over_budget,
+        "corrections": len(vision.result.corrections),
+        "control_tick_median_us": float(np.median(ticks) * 1e6),
+        "zmp_margin_min_m": float(zmp_margins_m(walk.trajectory).min()),
+        "steps": walk.steps,
+        "distance_m": float(walk.plan.path_length_m),
+        "ball_on_shelf": vision.release.on_target,
+        "open_loop_ball_on_shelf": runs["open_loop"].release.on_target,
+        "mocap_ball_on_shelf": runs["mocap"].release.on_target,
+        "hand_reachable": vision.placement.reachable,
+        "hand_error_m": vision.placement.error_m,
+        "ball_miss_m": vision.release.miss_m,
+        "open_loop_ball_miss_m": runs["open_loop"].release.miss_m,
+        "stack_failed_ticks": int(sum(r.result.failed_ticks for r in runs.values())),
+        "render_pairs_per_s": float(1.0 / render.mean()),
+        "seed": outcome.seed,
+    }
+
+
+def demo_metrics(
+    outcomes: list[SeedOutcome],
+    walk: PlannedWalk,
+    map_error: MapError,
+    map_cached: bool,
+    latency_budget_s: float | None,
+    wall_s: float,
+) -> dict[str, Any]:
+    """``metrics.json``: the first seed's figures, the map, and per-seed lists when K > 1."""
+    per_seed = [seed_metrics(o, walk, latency_budget_s) for o in outcomes]
+    metrics = dict(per_seed[0])
+    metrics["map"] = _map_block(map_error)
+    metrics["map_build_s"] = map_error.build_s
+    metrics["map_cached"] = map_cached
+    metrics["wall_s"] = wall_s
+    if len(per_seed) > 1:
+        metrics["seeds"] = {
+            "seeds": [m["seed"] for m in per_seed],
+            "final_error_m": [m["final_error_m"] for m in per_seed],
+            "open_loop_final_error_m": [m["open_loop_final_error_m"] for m in per_seed],
+            "mocap_closed_loop_final_error_m": [
+                m["mocap_closed_loop_final_error_m"] for m in per_seed
+            ],
+            "localization_mean_error_m": [m["localization_mean_error_m"] for m in per_seed],
+            "ball_on_shelf_count": sum(m["ball_on_shelf"] for m in per_seed),
+            "open_loop_ball_on_shelf_count": sum(m["open_loop_ball_on_shelf"] for m in per_seed),
+            "mocap_ball_on_shelf_count": sum(m["mocap_ball_on_shelf"] for m in per_seed),
+        }
+    return metrics

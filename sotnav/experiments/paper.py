@@ -1,0 +1,230 @@
+"""The paper's experiment end to end (Section V): what ``sotnav demo`` runs.
+
+1. Mapping run (cached): the robot walks the corridor with its cameras on, SLAM builds the map.
+2. Footsteps to the shelf around the world's obstacles; the walk is executed with drift
+   (about 1 cm per step) through the full IK walking stack, three times with the same drift
+   sequence (same seed): open loop, closed loop with the vision localizer (16 Hz, fixed latency
+   budget), closed loop with the motion capture.
+3. At the goal, the arm task places the right hand over the shelf and releases the ball at the
+   TRUE hand position; success when it lands on the shelf within its tolerance.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from localization.localizer import StereoLocalizer
+from localization.presets import indoor_params
+from robots import load_robot
+from sotnav.experiments.ball import (
+    BallParameters,
+    BallRelease,
+    HandPlacement,
+    hand_target_odom,
+    place_hand,
+    release_ball,
+)
+from sotnav.experiments.head_cameras import HeadCameras
+from sotnav.experiments.mapping_run import MappingRunParameters, RoomMap
+from sotnav.experiments.vision_sensor import VisionLog, VisionSensor
+from sotnav.experiments.walk_plan import PaperWalkParameters, PlannedWalk, plan_paper_walk
+from sotnav.world import World, WorldRenderer
+from walking.closed_loop import ClosedLoopParameters, ClosedLoopResult, ClosedLoopSimulation
+from walking.drift import DriftModel
+from walking.executors import ReferenceExecutor, StackExecutor
+from walking.mocap import MocapParameters, MotionCapturePlugin
+from walking.whole_body import WalkingStack
+
+RUNS = ("open_loop", "vision", "mocap")
+
+
+@dataclass(frozen=True)
+class DemoParameters:
+    """Every setting of the demo.
+
+    Attributes:
+        world: Shipped world name or world file path.
+        walk: The walk to the shelf (also the mapping run's walk).
+        mapping: Mapping-run settings (its ``walk`` is replaced by ``walk``).
+        localizer_rate_hz: Capture rate of the vision plugin [Hz].
+        latency_budget_s: Simulated latency of the vision plugin [s] (None: measured time).
+        localizer_features: Corners per image of the localizer [-].
+        pose_mode: "3dof" (x, y, yaw; the paper) or "6dof".
+        drift: Execution drift (about 1 cm per step).
+        mocap: Motion-capture characteristics.
+        ball: Hand placement and release.
+        full_ik: Execute the open-loop and mocap runs through the full IK too (False: the
+            reference-level executor; the vision run always uses the full IK for its cameras).
+    """
+
+    world: str = "paper_room"
+    walk: PaperWalkParameters = field(default_factory=PaperWalkParameters)
+    mapping: MappingRunParameters = field(default_factory=MappingRunParameters)
+    localizer_rate_hz: float = 16.0
+    latency_budget_s: float | None = 1.0 / 16.0
+    localizer_features: int = 800
+    pose_mode: str = "3dof"
+    drift: DriftModel = field(default_factory=DriftModel)
+    mocap: MocapParameters = field(default_factory=MocapParameters)
+    ball: BallParameters = field(default_factory=BallParameters)
+    full_ik: bool = True
+
+    @property
+    def mapping_run(self) -> MappingRunParameters:
+        """The mapping-run settings with this demo's walk."""
+        return replace(self.mapping, walk=self.walk)
+
+    @classmethod
+    def quick(cls) -> DemoParameters:
+        """A short version for tests: 0.35 m walk, small map, fewer corners."""
+        walk = PaperWalkParameters(distance_m=0.35)
+        mapping = MappingRunParameters(walk=walk, max_features=400, depth_check_keyframes=3)
+        return cls(walk=walk, mapping=mapping, localizer_features=400)
+
+
+@dataclass
+class RunOutcome:
+    """One walk and its ball release.
+
+    Attributes:
+        name: "open_loop", "vision" or "mocap".
+        result: The closed-loop simulation logs.
+        placement: The arm task at the goal.
+        release: The ball release.
+        wall_s: Wall time of the walk [s].
+        tick_s: (N,) wall time per control tick [s] (full-IK runs), else empty.
+    """
+
+    name: str
+    result: ClosedLoopResult
+    placement: HandPlacement
+    release: BallRelease
+    wall_s: float
+    tick_s: np.ndarray
+
+
+@dataclass
+class SeedOutcome:
+    """The three runs of one seed.
+
+    Attributes:
+        seed: The drift (and sensor noise) seed.
+        runs: Outcome per run name.
+        vision: Per-frame log of the vision plugin.
+        over_budget: Vision frames whose compute time exceeded the latency budget [-].
+    """
+
+    seed: int
+    runs: dict[str, RunOutcome]
+    vision: VisionLog
+    over_budget: int
+
+
+class _TimedExecutor(StackExecutor):
+    """A :class:`StackExecutor` that measures the wall time of each tick."""
+
+    def __init__(self, stack: WalkingStack) -> None:
+        super().__init__(stack)
+        self.tick_s: list[float] = []
+
+    def step(self, references, index):
+        start = time.perf_counter()
+        state = super().step(references, index)
+        self.tick_s.append(time.perf_counter() - start)
+        return state
+
+
+def final_configuration(result: ClosedLoopResult, stack: WalkingStack) -> np.ndarray:
+    """The configuration (nq,) at the end of a walk; settled on the final feet if none logged."""
+    if result.q is not None:
+        return result.q[-1].copy()
+    refs = result.references
+    left, right = refs.left_ankle[-1], refs.right_ankle[-1]
+    q = stack.initial_configuration(left, right)
+    stack.set_references(left, right, refs.com_m[-1, :2])
+    return stack.settle(q, refs.dt_s)
+
+
+class PaperExperiment:
+    """The world, robot, map and walk shared by every seed.
+
+    Args:
+        world: The room.
+        room_map: Its prior map.
+        params: Demo settings.
+    """
+
+    def __init__(self, world: World, room_map: RoomMap, params: DemoParameters) -> None:
+        self.world = world
+        self.room_map = room_map
+        self.params = params
+        self.robot = load_robot("hrp2")
+        self.cameras = HeadCameras(self.robot)
+        self.renderer = WorldRenderer(world, self.cameras.camera)
+        self.walk: PlannedWalk = plan_paper_walk(world, params.walk)
+        self.target = world.target("shelf_top")
+        _, self.localizer_params = indoor_params(params.localizer_features, params.pose_mode)
+
+    def _stack(self) -> WalkingStack:
+        return WalkingStack(
+            self.robot, gaze_point_world=np.asarray(self.params.walk.gaze_point_world)
+        )
+
+    def _simulate(self, name: str, seed: int, full_ik: bool):
+        params = self.params
+        stack = self._stack()
+        executor = _TimedExecutor(stack) if full_ik else ReferenceExecutor()
+        loop = ClosedLoopParameters(correct=name != "open_loop")
+        sim = ClosedLoopSimulation(self.walk.trajectory, executor, params.drift, loop, seed)
+        sensor = None
+        if name == "vision":
+            localizer = StereoLocalizer(
+                self.room_map.prior_map, self.localizer_params, self.cameras.stereo
+            )
+            sensor = VisionSensor(
+                localizer,
+                self.renderer,
+                self.cameras,
+                lambda t: sim.true_transform("camera", t),
+                params.localizer_rate_hz,
+                params.latency_budget_s,
+            )
+            sim.attach(sensor)
+        elif name == "mocap":
+            frame = "camera" if full_ik else "left_ankle"
+            sim.attach(
+                MotionCapturePlugin(
+                    lambda t: sim.true_transform(frame, t), frame, params.mocap, seed
+                )
+            )
+        start = time.perf_counter()
+        result = sim.run()
+        wall = time.perf_counter() - start
+        ticks = np.asarray(executor.tick_s) if full_ik else np.zeros(0)
+        return result, sensor, wall, ticks, stack
+
+    def run_seed(self, seed: int, progress: Callable[[str], None] | None = None) -> SeedOutcome:
+        """The three runs of one seed (same drift draws), each ending with the ball release."""
+        runs: dict[str, RunOutcome] = {}
+        vision_log, over_budget = VisionLog(), 0
+        ball_target = hand_target_odom(self.target, self.params.ball)
+        for name in RUNS:
+            full_ik = self.params.full_ik or name == "vision"
+            result, sensor, wall, ticks, stack = self._simulate(name, seed, full_ik)
+            if sensor is not None:
+                vision_log, over_budget = sensor.log, sensor.over_budget
+            q_end = final_configuration(result, stack)
+            placement = place_hand(self.robot, q_end, ball_target, self.params.ball)
+            # released where the hand truly is, reached or not (an unreachable target is
+            # reported by placement.reachable)
+            release = release_ball(
+                self.target, placement.gripper_odom_m, result.transform_odom_to_world[-1]
+            )
+            runs[name] = RunOutcome(name, result, placement, release, wall, ticks)
+            if progress is not None:
+                progress(name)
+        return SeedOutcome(seed, runs, vision_log, over_budget)

@@ -1,0 +1,212 @@
+"""Outputs of ``sotnav demo``: the comparison table, the figures and the playback page."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from sotnav.experiments.paper import PaperExperiment, SeedOutcome
+from sotnav.playback import Overlays, Recording, write_html
+from sotnav.playback.fileio import write_atomically
+from walking.closed_loop import ClosedLoopResult
+from walking.se2 import se3_from_se2
+
+#: (label, metrics key, paper value, unit scale, unit, format).
+_ROWS = (
+    ("localization mean error", "localization_mean_error_m", "0.2 m", 100.0, "cm", ".2f"),
+    ("localization max error", "localization_max_error_m", "-", 100.0, "cm", ".2f"),
+    ("localization rate", "localization_rate_hz", "16 Hz", 1.0, "Hz", ".0f"),
+    ("lost frames", "lost_frames", "-", 1.0, "", "d"),
+    ("final error, closed loop (vision)", "final_error_m", "±2 cm", 100.0, "cm", ".2f"),
+    ("final error, open loop", "open_loop_final_error_m", "-", 100.0, "cm", ".2f"),
+    (
+        "final error, closed loop (mocap)",
+        "mocap_closed_loop_final_error_m",
+        "-",
+        100.0,
+        "cm",
+        ".2f",
+    ),
+    ("steps", "steps", "32", 1.0, "", "d"),
+    ("distance", "distance_m", "2 m", 1.0, "m", ".2f"),
+    ("ball on shelf (vision)", "ball_on_shelf", "yes", 1.0, "", ""),
+    ("ball on shelf (open loop)", "open_loop_ball_on_shelf", "-", 1.0, "", ""),
+    ("control tick median", "control_tick_median_us", "-", 1.0, "µs", ".0f"),
+    ("ZMP margin min", "zmp_margin_min_m", "-", 100.0, "cm", ".2f"),
+)
+
+
+def comparison_table(metrics: dict[str, Any]) -> str:
+    """The paper's numbers beside ours, as aligned text."""
+    lines = [f"{'':36} {'paper':>10} {'sotnav':>14}"]
+    for label, key, paper, scale, unit, fmt in _ROWS:
+        value = metrics.get(key)
+        if value is None:
+            text = "n/a"
+        elif isinstance(value, bool):
+            text = "yes" if value else "no"
+        elif fmt == "d":
+            text = f"{int(value)}"
+        else:
+            text = f"{value * scale:{fmt}} {unit}"
+        lines.append(f"{label:36} {paper:>10} {text:>14}")
+    seeds = metrics.get("seeds")
+    if seeds:
+        count = len(seeds["seeds"])
+        lines.append(
+            f"{'ball on shelf over seeds (vision)':36} {'-':>10} "
+            f"{seeds['ball_on_shelf_count']:>10d}/{count}"
+        )
+        lines.append(
+            f"{'ball on shelf over seeds (open loop)':36} {'-':>10} "
+            f"{seeds['open_loop_ball_on_shelf_count']:>10d}/{count}"
+        )
+        closed = np.asarray(seeds["final_error_m"]) * 100
+        lines.append(
+            f"{'final error over seeds (vision)':36} {'-':>10} "
+            f"{closed.mean():>6.2f}/{closed.max():.2f} cm"
+        )
+    return "\n".join(lines)
+
+
+def write_metrics(metrics: dict[str, Any], path: Path) -> Path:
+    """Write ``metrics.json`` atomically (strict JSON: no NaN or infinity)."""
+    payload = json.dumps(metrics, indent=2, allow_nan=False).encode()
+    return write_atomically(path, lambda stream: stream.write(payload))
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_localization(outcome: SeedOutcome, path: Path) -> Path:
+    """The paper's Fig. 5: estimated vs true camera x(t), y(t), and the error."""
+    plt = _pyplot()
+    log = outcome.vision
+    time_s = np.asarray(log.time_s)
+    estimated = np.array(log.estimated)[:, :3, 3]
+    truth = np.array(log.truth)[:, :3, 3]
+    usable = log.usable()
+    errors = log.position_errors_xy_m()
+    figure, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    for axis, index, label in ((axes[0], 0, "x"), (axes[1], 1, "y")):
+        axis.plot(time_s, truth[:, index], color="black", label="ground truth (mocap)")
+        axis.plot(
+            time_s[usable], estimated[usable, index], ".", ms=3, color="tab:blue", label="vision"
+        )
+        if np.any(~usable):
+            axis.plot(
+                time_s[~usable], estimated[~usable, index], "x", color="tab:red", label="lost"
+            )
+        axis.set_ylabel(f"camera {label} [m]")
+        axis.grid(alpha=0.3)
+        axis.legend(loc="best")
+    axes[2].plot(time_s[usable], errors[usable] * 100, color="tab:blue")
+    axes[2].set_ylabel("x-y error [cm]")
+    axes[2].set_xlabel("time [s]")
+    axes[2].grid(alpha=0.3)
+    axes[0].set_title(f"localization in the loop, seed {outcome.seed}")
+    figure.tight_layout()
+    write_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=110))
+    plt.close(figure)
+    return path
+
+
+def plot_errors(outcome: SeedOutcome, path: Path) -> Path:
+    """Left-ankle x-y error against time for the three runs."""
+    plt = _pyplot()
+    figure, axis = plt.subplots(figsize=(8, 4.5))
+    labels = {
+        "open_loop": ("open loop", "tab:red"),
+        "vision": ("closed loop, vision", "tab:blue"),
+        "mocap": ("closed loop, mocap", "tab:green"),
+    }
+    for name, run in outcome.runs.items():
+        label, colour = labels[name]
+        axis.plot(
+            tick_times_s(run.result), run.result.left_ankle_error_m * 100, color=colour, label=label
+        )
+    axis.set_xlabel("time [s]")
+    axis.set_ylabel("left ankle x-y error [cm]")
+    axis.grid(alpha=0.3)
+    axis.legend()
+    axis.set_title(f"execution error with drift, seed {outcome.seed}")
+    figure.tight_layout()
+    write_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=110))
+    plt.close(figure)
+    return path
+
+
+def tick_times_s(result: ClosedLoopResult) -> np.ndarray:
+    """(N,) times [s] of the logged ticks (the references may run past the trajectory's end)."""
+    count = len(result.left_ankle_error_m)
+    if len(result.time_s) == count:
+        return np.asarray(result.time_s)
+    return np.arange(count) * result.references.dt_s
+
+
+def true_configurations(q: np.ndarray, transform_odom_to_world: np.ndarray) -> np.ndarray:
+    """Configurations (N, nq) moved from the odom frame to the world by world_M_odom (N, 3, 3).
+
+    The free-flyer (position and quaternion, q[:, :7]) is premultiplied by the lifted SE(3).
+    """
+    out = np.array(q, dtype=float)
+    for k in range(len(out)):
+        world = se3_from_se2(transform_odom_to_world[k])
+        base = pin.XYZQUATToSE3(out[k, :7])
+        moved = pin.SE3(world[:3, :3], world[:3, 3]) * base
+        out[k, :7] = pin.SE3ToXYZQUAT(moved)
+    return out
+
+
+def write_playback(experiment: PaperExperiment, outcome: SeedOutcome, path: Path) -> Path:
+    """The vision run in meshcat (self-contained HTML): true robot, planned and estimated paths."""
+    run = outcome.runs["vision"].result
+    robot = experiment.robot
+    qs = true_configurations(run.q, run.transform_odom_to_world)
+    trajectory = experiment.walk.trajectory
+    log = outcome.vision
+    usable = log.usable()
+    estimated = np.array(log.estimated)[usable]
+    truth = np.array(log.truth)
+    count = len(qs)
+    model, data = robot.model, robot.model.createData()
+    left_id = model.getFrameId(robot.frames.left_ankle)
+    true_left = np.empty((count, 3))
+    for k in range(count):
+        pin.framesForwardKinematics(model, data, qs[k])
+        true_left[k] = data.oMf[left_id].translation
+    paths = {
+        "planned_left_ankle": trajectory.left_ankle[:, :3, 3],
+        "true_left_ankle": true_left,
+        "true_camera": truth[:, :3, 3],
+    }
+    if len(estimated) >= 2:
+        paths["estimated_camera"] = estimated[:, :3, 3]
+    footsteps = [(f.side, f.x, f.y, f.yaw) for f in experiment.walk.plan.footsteps]
+    prior_map = experiment.room_map.prior_map
+    overlays = Overlays(
+        footsteps=footsteps,
+        sole_offset_m=(0.015, 0.0095),
+        paths=paths,
+        camera_poses=prior_map.keyframe_poses,
+        map_points=prior_map.points_world,
+    )
+    recording = Recording(
+        robot.model,
+        robot.visual_model,
+        tick_times_s(run),
+        qs,
+        overlays=overlays,
+        robot_name="hrp2",
+    )
+    return write_html(recording, path)

@@ -1,0 +1,149 @@
+"""The head-camera localizer as a sensor plugin of the closed loop, with a deterministic latency.
+
+Each capture renders the stereo pair at the TRUE camera pose (the drifted robot), localizes it in
+the prior map with :class:`localization.plugin.StereoLocalizerPlugin`, and logs the estimate
+beside the truth. The compute time is measured on every frame; the latency handed to the
+simulation is the fixed ``latency_budget_s`` (so the metrics do not depend on the machine's
+load), or the measured time when it exceeds the budget (counted in ``over_budget``).
+
+The pose prediction given to the localizer is the plugin's own belief of world_M_odom (from its
+last usable estimate) times the camera pose of the streamed configuration: z, roll and pitch come
+from the robot's kinematics, as in the paper.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from localization.localizer import StereoLocalizer
+from localization.plugin import StereoLocalizerPlugin
+from sot.sensors import ConfigurationMessage, EstimateStatus, PoseEstimate, SensorPlugin
+from sotnav.experiments.head_cameras import HeadCameras
+from sotnav.world import WorldRenderer
+
+#: Returns the true world_M_left_camera (4, 4) at the current controller time [s].
+CameraTruth = Callable[[float], np.ndarray]
+
+
+@dataclass
+class VisionLog:
+    """Per-frame record of the localizer in the loop (lists of equal length F).
+
+    Attributes:
+        time_s: Capture times [s].
+        estimated: Estimated world_M_camera (4, 4) per frame.
+        truth: True world_M_camera (4, 4) per frame.
+        status: Estimate status per frame.
+        compute_s: Measured compute time per frame (rendering excluded) [s].
+        render_s: Rendering time per frame [s].
+        latency_s: Latency given to the simulation per frame [s].
+    """
+
+    time_s: list[float] = field(default_factory=list)
+    estimated: list[np.ndarray] = field(default_factory=list)
+    truth: list[np.ndarray] = field(default_factory=list)
+    status: list[EstimateStatus] = field(default_factory=list)
+    compute_s: list[float] = field(default_factory=list)
+    render_s: list[float] = field(default_factory=list)
+    latency_s: list[float] = field(default_factory=list)
+
+    def usable(self) -> np.ndarray:
+        """(F,) whether each frame's estimate is usable (not LOST)."""
+        return np.array([s is not EstimateStatus.LOST for s in self.status], dtype=bool)
+
+    def position_errors_xy_m(self) -> np.ndarray:
+        """(F,) horizontal distance between the estimated and the true camera position [m]."""
+        if not self.time_s:
+            return np.zeros(0)
+        est = np.array(self.estimated)[:, :2, 3]
+        true = np.array(self.truth)[:, :2, 3]
+        return np.linalg.norm(est - true, axis=1)
+
+
+class VisionSensor(SensorPlugin):
+    """Renders the head cameras at the true pose and localizes them in a prior map.
+
+    Args:
+        localizer: The localizer (its map, parameters and rig).
+        renderer: Renderer of the world, with the head cameras' intrinsics.
+        cameras: The robot's head cameras (kinematics and baseline).
+        truth: True world_M_left_camera at the current tick.
+        rate_hz: Capture rate [Hz] (paper: 16).
+        latency_budget_s: Fixed simulated latency [s]; None uses the measured time.
+        name: Plugin name.
+    """
+
+    def __init__(
+        self,
+        localizer: StereoLocalizer,
+        renderer: WorldRenderer,
+        cameras: HeadCameras,
+        truth: CameraTruth,
+        rate_hz: float = 16.0,
+        latency_budget_s: float | None = 1.0 / 16.0,
+        name: str = "vision",
+    ) -> None:
+        if latency_budget_s is not None and not 0 <= latency_budget_s < 10:
+            raise ValueError(f"latency_budget_s={latency_budget_s} must be in [0, 10) [s] or None")
+        self.renderer = renderer
+        self.cameras = cameras
+        self.truth = truth
+        self.latency_budget_s = latency_budget_s
+        self.name = name
+        self.log = VisionLog()
+        self.over_budget = 0
+        self._world_M_odom = np.eye(4)
+        self._configuration: ConfigurationMessage | None = None
+        self._pending_truth = np.eye(4)
+        self._pending_render_s = 0.0
+        self._inner = StereoLocalizerPlugin(
+            localizer, self._images_at, rate_hz, name, predict_pose=self._predict
+        )
+        self.rate_hz = self._inner.rate_hz
+
+    def on_configuration(self, message: ConfigurationMessage) -> None:
+        """Keep the streamed configuration (for the prediction and the odom camera pose)."""
+        self._configuration = message
+        self._inner.on_configuration(message)
+
+    def _images_at(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
+        import time
+
+        start = time.perf_counter()
+        left = np.asarray(self.truth(time_s), dtype=float)
+        view = self.renderer.render_rig(self.cameras.rig, left)
+        self._pending_truth = left
+        self._pending_render_s = time.perf_counter() - start
+        return view.left.image, view.right.image
+
+    def _predict(self, message: ConfigurationMessage, time_s: float) -> np.ndarray:
+        return self._world_M_odom @ self.cameras.left_transform(message.q)
+
+    def capture(self, time_s: float) -> PoseEstimate | None:
+        """Render, localize and log the frame at ``time_s``; the latency is the budget."""
+        estimate = self._inner.capture(time_s)
+        if estimate is None:
+            return None
+        compute = max(float(estimate.latency_s) - self._pending_render_s, 0.0)
+        latency = compute
+        if self.latency_budget_s is not None:
+            if compute > self.latency_budget_s:
+                self.over_budget += 1
+            else:
+                latency = self.latency_budget_s
+        log = self.log
+        log.time_s.append(float(time_s))
+        log.estimated.append(estimate.transform_frame_to_world.copy())
+        log.truth.append(self._pending_truth.copy())
+        log.status.append(estimate.status)
+        log.compute_s.append(compute)
+        log.render_s.append(self._pending_render_s)
+        log.latency_s.append(latency)
+        if estimate.usable and self._configuration is not None:
+            odom_camera = self.cameras.left_transform(self._configuration.q)
+            self._world_M_odom = estimate.transform_frame_to_world @ np.linalg.inv(odom_camera)
+        info = dict(estimate.info, compute_s=compute)
+        return replace(estimate, latency_s=latency, info=info)

@@ -1,0 +1,87 @@
+"""The walk of the paper's experiment in a world: footsteps to the goal, pattern, gaze point."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from sotnav.world import World
+from walking.footstep_plan import FootstepPlan
+from walking.footsteps import plan_footsteps
+from walking.parameters import WalkingParameters
+from walking.pattern import generate_walk
+from walking.scenarios import PAPER_STRIDE_M
+from walking.trajectory import WalkingTrajectory
+
+
+@dataclass(frozen=True)
+class PaperWalkParameters:
+    """The walk to the shelf.
+
+    Attributes:
+        stride_m: Largest forward step of a foot [m] (the paper's short stride by default).
+        distance_m: Walk this far along the start -> goal line instead of to the goal [m]
+            (None: to the world's goal). Used by the quick demo.
+        gaze_point_world: (x, y, z) [m] point the left camera looks at during the walk; low
+            ahead, so the textured floor stays in view when the shelf fills the image.
+    """
+
+    stride_m: float = PAPER_STRIDE_M
+    distance_m: float | None = None
+    gaze_point_world: tuple[float, float, float] = (3.0, 0.0, 0.3)
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.stride_m) or self.stride_m <= 0:
+            raise ValueError(f"PaperWalkParameters.stride_m={self.stride_m} must be > 0 [m]")
+        if self.distance_m is not None and not 0 < self.distance_m < 1e3:
+            raise ValueError(f"PaperWalkParameters.distance_m={self.distance_m} must be > 0 [m]")
+        if len(self.gaze_point_world) != 3 or not all(map(math.isfinite, self.gaze_point_world)):
+            raise ValueError("PaperWalkParameters.gaze_point_world must be 3 finite numbers [m]")
+
+
+@dataclass(frozen=True)
+class PlannedWalk:
+    """Footsteps and pattern of a walk.
+
+    Attributes:
+        plan: The footsteps.
+        trajectory: The pattern (odom frame = world frame at the start).
+        parameters: The walking parameters used.
+    """
+
+    plan: FootstepPlan
+    trajectory: WalkingTrajectory
+    parameters: WalkingParameters
+
+    @property
+    def steps(self) -> int:
+        """Number of steps (footsteps after the two initial feet)."""
+        return len(self.plan.footsteps) - 2
+
+
+def walk_goal_xyyaw(world: World, params: PaperWalkParameters) -> tuple[float, float, float]:
+    """The goal of the walk: the world's goal, or ``distance_m`` along the start -> goal line."""
+    start, goal = world.start, world.goal
+    if params.distance_m is None:
+        return (goal.x_m, goal.y_m, goal.yaw_rad)
+    direction = np.array([goal.x_m - start.x_m, goal.y_m - start.y_m])
+    length = float(np.linalg.norm(direction))
+    if length == 0:
+        raise ValueError(f"world {world.name!r}: start and goal coincide; set distance_m=None")
+    point = np.array([start.x_m, start.y_m]) + direction / length * params.distance_m
+    return (float(point[0]), float(point[1]), start.yaw_rad)
+
+
+def plan_paper_walk(world: World, params: PaperWalkParameters) -> PlannedWalk:
+    """Plan footsteps from the world's start to the goal around its obstacles, and the pattern.
+
+    Raises:
+        PlanningError: If the goal cannot be reached.
+    """
+    walking = replace(WalkingParameters(), max_forward_step_m=params.stride_m)
+    start = (world.start.x_m, world.start.y_m, world.start.yaw_rad)
+    obstacles = [obstacle.footprint_xy for obstacle in world.obstacles]
+    plan = plan_footsteps(start, walk_goal_xyyaw(world, params), obstacles, walking)
+    return PlannedWalk(plan, generate_walk(plan, walking), walking)
