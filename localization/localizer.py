@@ -251,8 +251,17 @@ class StereoLocalizer:
         result: TrackResult | None = None
         if len(frame) == 0:
             reason = "no feature detected (black or textureless image)"
-        elif self._lost or prediction is None:
+        elif prediction is None or (self._lost and predicted_pose is None):
             result, reason = self._relocalize(frame, tree, None)
+            status = EstimateStatus.RELOCALIZED
+        elif self._lost:
+            # lost, but the caller predicts the pose (e.g. from the robot's kinematics): try the
+            # map around the prediction, then the keyframes near it, before any global search
+            tracked = self._track_map(frame, tree, prediction)
+            if tracked.pose.success:
+                result = tracked
+            else:
+                result, reason = self._relocalize(frame, tree, prediction)
             status = EstimateStatus.RELOCALIZED
         else:
             tracked = self._track_map(frame, tree, prediction)
