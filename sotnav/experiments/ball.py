@@ -102,13 +102,35 @@ class BallRelease:
     miss_m: float
 
 
-def hand_target_odom(target: Target, params: BallParameters) -> np.ndarray:
-    """The believed hand target (3,) [m]: the target centre raised by the drop height.
+def believed_transform_odom_to_world(
+    planned_left_ankle_world: np.ndarray, reference_left_ankle_odom: np.ndarray
+) -> np.ndarray:
+    """The controller's belief of world_M_odom (4, 4) at the end of the walk.
 
-    The controller's odom frame is its belief of the world, so the world coordinates of the
-    target are used as they are.
+    The correction layer rewrites the odom references so that the true left ankle lands on its
+    planned world pose; the controller therefore believes that its final odom left ankle
+    reference *is* the planned pose: ``world_M_odom ≈ world_M_plan · (odom_M_reference)⁻¹``.
+    In open loop the references are the plan and the belief is the identity.
+
+    Args:
+        planned_left_ankle_world: (4, 4) final planned left ankle, world_M_ankle.
+        reference_left_ankle_odom: (4, 4) final (corrected) left ankle reference, odom_M_ankle.
     """
-    return np.asarray(target.center_world, dtype=float) + np.array([0.0, 0.0, params.drop_height_m])
+    return planned_left_ankle_world @ np.linalg.inv(reference_left_ankle_odom)
+
+
+def hand_target_odom(
+    target: Target, params: BallParameters, transform_odom_to_world: np.ndarray | None = None
+) -> np.ndarray:
+    """The hand target (3,) [m] in the controller's odom frame: the target centre raised by the
+    drop height, mapped through the controller's belief of world_M_odom (identity if None)."""
+    point_world = np.asarray(target.center_world, dtype=float) + np.array(
+        [0.0, 0.0, params.drop_height_m]
+    )
+    if transform_odom_to_world is None:
+        return point_world
+    world_M_odom = np.asarray(transform_odom_to_world, dtype=float)
+    return np.linalg.solve(world_M_odom, np.append(point_world, 1.0))[:3]
 
 
 def place_hand(robot, q: np.ndarray, target_odom_m: np.ndarray, params: BallParameters):

@@ -24,6 +24,7 @@ from sotnav.experiments.ball import (
     BallParameters,
     BallRelease,
     HandPlacement,
+    believed_transform_odom_to_world,
     hand_target_odom,
     place_hand,
     release_ball,
@@ -211,13 +212,16 @@ class PaperExperiment:
         """The three runs of one seed (same drift draws), each ending with the ball release."""
         runs: dict[str, RunOutcome] = {}
         vision_log, over_budget = VisionLog(), 0
-        ball_target = hand_target_odom(self.target, self.params.ball)
         for name in RUNS:
             full_ik = self.params.full_ik or name == "vision"
             result, sensor, wall, ticks, stack = self._simulate(name, seed, full_ik)
             if sensor is not None:
                 vision_log, over_budget = sensor.log, sensor.over_budget
             q_end = final_configuration(result, stack)
+            belief = believed_transform_odom_to_world(
+                self.walk.trajectory.left_ankle[-1], result.references.left_ankle[-1]
+            )
+            ball_target = hand_target_odom(self.target, self.params.ball, belief)
             placement = place_hand(self.robot, q_end, ball_target, self.params.ball)
             # released where the hand truly is, reached or not (an unreachable target is
             # reported by placement.reachable)

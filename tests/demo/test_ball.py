@@ -32,19 +32,19 @@ def test_release_over_the_centre_lands(shelf) -> None:
 @pytest.mark.parametrize(
     ("dx", "dy", "inside"),
     [
-        (0.10, 0.0, True),
-        (0.16, 0.0, False),
-        (-0.16, 0.0, False),
-        (0.0, 0.41, True),
-        (0.0, 0.43, False),
+        (0.065, 0.0, True),
+        (0.075, 0.0, False),
+        (-0.075, 0.0, False),
+        (0.0, 0.305, True),
+        (0.0, 0.32, False),
     ],
 )
 def test_release_uses_the_true_position(shelf, dx: float, dy: float, inside: bool) -> None:
-    # the shelf is 0.25 m deep and 0.8 m wide with a 2 cm tolerance
+    # the shelf is 0.12 m deep and 0.6 m wide with a 1 cm tolerance
     gripper_odom = np.add(shelf.center_world, [0.0, 0.0, 0.05])
     release = release_ball(shelf, gripper_odom, _shift(dx, dy))
     assert release.on_target is inside
-    outside = np.maximum(np.abs([dx, dy]) - [0.125, 0.4], 0.0)
+    outside = np.maximum(np.abs([dx, dy]) - [0.06, 0.3], 0.0)
     assert release.miss_m == pytest.approx(float(np.linalg.norm(outside)), abs=1e-9)
     np.testing.assert_allclose(
         release.release_world_m[:2], np.add(shelf.center_world[:2], [dx, dy])
@@ -92,3 +92,24 @@ def test_out_of_reach_is_reported(shelf, standing) -> None:
 def test_bad_parameters_are_rejected() -> None:
     with pytest.raises(ParameterError, match="drop_height_m"):
         BallParameters(drop_height_m=-1.0)
+
+
+def test_hand_target_follows_the_controllers_belief_of_its_drift(shelf) -> None:
+    """After corrections the odom references differ from the plan by the estimated drift; the
+    hand target must be mapped by that belief, or the ball misses by the whole drift."""
+    from sotnav.experiments.ball import believed_transform_odom_to_world
+
+    drift = _shift(0.17, -0.09)  # world_M_odom, as (3, 3) SE(2)
+    world_M_odom = np.eye(4)
+    world_M_odom[:2, :2] = drift[:2, :2]
+    world_M_odom[:2, 3] = drift[:2, 2]
+    plan = np.eye(4)
+    plan[:3, 3] = [2.0, 0.095, 0.105]
+    reference_odom = np.linalg.inv(world_M_odom) @ plan  # what the corrections converge to
+    belief = believed_transform_odom_to_world(plan, reference_odom)
+    np.testing.assert_allclose(belief, world_M_odom, atol=1e-12)
+    params = BallParameters()
+    target_odom = hand_target_odom(shelf, params, belief)
+    release = release_ball(shelf, target_odom, drift)
+    assert release.on_target and release.miss_m == 0.0
+    assert not release_ball(shelf, hand_target_odom(shelf, params), drift).on_target

@@ -32,8 +32,9 @@ def test_paper_room_matches_the_paper_layout():
     front_edge_x = shelf.center_world[0] - 0.5 * shelf.size_xy_m[0]
     assert 0.25 <= front_edge_x - world.goal.x_m <= 0.35
     assert 0.8 <= shelf.center_world[2] <= 1.0
-    assert shelf.contains(np.array([[2.4, 0.1, 0.91]]))[0]
-    assert not shelf.contains(np.array([[2.4, 0.1, 0.8]]))[0]
+    assert shelf.contains(np.array([[2.36, 0.1, 0.905]]))[0]
+    assert not shelf.contains(np.array([[2.36, 0.1, 0.8]]))[0]
+    assert not shelf.contains(np.array([[2.45, 0.1, 0.905]]))[0]  # narrow: 0.12 m deep
     # The shelf and the wall behind it are textureless; the floor and side walls are textured.
     assert world.rectangle("shelf/top").appearance.is_uniform
     assert world.rectangle("wall_front_plain").appearance.is_uniform
