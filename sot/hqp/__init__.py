@@ -12,13 +12,13 @@ Problem. Given hard variable bounds ``lower <= x <= upper`` and levels ``L_1, ..
   optimal residual (``A_j x = A_j x*``) and, for inequalities, the optimal slack ``v*`` of level j
   is frozen as relaxed bounds ``[lower_j + min(v*, 0), upper_j + max(v*, 0)]`` (this optimal
   violation vector is unique, so the frozen set is exactly the set of level-j optima).
-* Among the remaining optima, x has minimum Euclidean norm. Regularization used: the nullspace
-  fast path is exact (none). The QP cascades (proxsuite, qpsolvers) minimise
-  ``f_k(x) + rho * s_k * ||x||^2`` at every level with ``rho = HQPSettings.regularization =
-  1e-9`` and ``s_k = max(1, largest squared row norm of level k)`` (so the cost of level k is
-  within ``rho s_k ||x*||^2`` of its optimum); frozen inequality bounds are widened by
-  ``freeze_tol = 1e-9``. daqp's hierarchical mode uses its fixed internal soft weight
-  ``rho_soft = 1e-6`` relative (daqp 0.11), see :mod:`sot.hqp.backends.daqp_backend`.
+* Among the remaining optima, x has minimum Euclidean norm. Regularization used: the
+  least-squares fast path of the reduced cascade is exact (minimum-norm pseudo-inverse in the
+  remaining nullspace); where a level needs a QP it minimises ``f_k(x) + rho * s_k * ||x||^2``
+  with ``rho = HQPSettings.regularization = 1e-11`` and ``s_k = max(1, largest squared row norm
+  of level k)``, far below the 1e-6 relative bound; frozen inequality bounds are widened by
+  ``freeze_tol = 1e-9``. daqp's native hierarchical mode softens each level with its internal
+  weight ``rho_soft = 1e-6`` (daqp 0.11), see :mod:`sot.hqp.backends.daqp_backend`.
 * Any level may mix equalities and inequalities, and may be empty. Shapes are validated
   (:class:`~sot.errors.ShapeError` gives the expected shape); NaN raises
   :class:`~sot.errors.NonFiniteError`.
@@ -33,7 +33,7 @@ Usage::
     from sot.hqp import Level, solve, HQPSolver
     sol = solve([Level(A=J_feet, b=v_feet, name="feet"), Level(A=J_com, b=v_com)],
                 lower=qdot_min, upper=qdot_max)
-    solver = HQPSolver(n, backend="daqp")   # keeps workspaces, warm-started
+    solver = HQPSolver(n)   # keeps workspaces alive between calls (proxqp: warm-started)
     sol = solver.solve(levels, lower=qdot_min, upper=qdot_max)
 """
 

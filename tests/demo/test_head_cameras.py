@@ -23,7 +23,7 @@ def test_rig_matches_the_robot_frames(setup) -> None:
     left, right = cameras.transforms(robot.half_sitting())
     assert cameras.baseline_m == pytest.approx(0.144, abs=1e-9)
     np.testing.assert_allclose(left @ cameras.rig.transform_right_to_left, right, atol=1e-12)
-    assert 1.2 < left[2, 3] < 1.5  # head height [m]
+    assert left[2, 3] == pytest.approx(1.35, abs=0.15)  # head height [m]
     np.testing.assert_allclose(left[:3, 2] @ [1.0, 0.0, 0.0], 1.0, atol=0.1)  # looks along +x
 
 
