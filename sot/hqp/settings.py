@@ -37,7 +37,7 @@ class HQPSettings:
     satisfied_tol: float = 1e-7
     active_tol: float = 1e-7
     qp_eps_abs: float = 1e-10
-    qp_max_iter: int = 10_000
+    qp_max_iter: int = 2_000
 
     def __post_init__(self) -> None:
         """Check that every tolerance is positive and the regularization small enough."""

@@ -64,8 +64,14 @@ class _HardSet:
         self.lower = np.concatenate([self.lower, lower])
         self.upper = np.concatenate([self.upper, upper])
 
-    def in_reduced(self, x0: np.ndarray, Z: np.ndarray):
-        """The hard set as rows on z for x = x0 + Z z: (rows (h, r), lower (h,), upper (h,))."""
+    def in_reduced(self, x0: np.ndarray, Z: np.ndarray, tol: float):
+        """The hard set as rows on z for x = x0 + Z z: (rows (h, r), lower (h,), upper (h,)).
+
+        Each side is widened by ``tol``, the slack x0 itself was accepted with: a row that the
+        frozen equalities determine (its row of Z vanishes) must still admit z = 0. Such
+        vanishing rows (norm ≤ 1e-12) constrain nothing and are dropped: solvers that normalize
+        their rows (daqp) would turn them into huge or inconsistent bounds.
+        """
         b = self.bounded
         rows = np.vstack([Z[b], self.rows @ Z]) if self.lower.size else Z[b]
         lower = self.bound_lower[b] - x0[b]
@@ -74,7 +80,10 @@ class _HardSet:
             value = self.rows @ x0
             lower = np.concatenate([lower, self.lower - value])
             upper = np.concatenate([upper, self.upper - value])
-        return rows, lower, upper
+        keep = np.einsum("ij,ij->i", rows, rows) > 1e-24
+        lower = np.minimum(lower[keep], 0.0) - tol
+        upper = np.maximum(upper[keep], 0.0) + tol
+        return rows[keep], lower, upper
 
 
 class _Factor:
@@ -242,7 +251,7 @@ class ReducedCascadeBackend:
         H[r:, r:] = np.eye(q)
         f = np.zeros(r + q)
         f[:r] = -(M.T @ rhs) + mu * (Z.T @ x0)
-        hard_rows, hard_lower, hard_upper = hard.in_reduced(x0, Z)
+        hard_rows, hard_lower, hard_upper = hard.in_reduced(x0, Z, self.settings.freeze_tol)
         G = np.zeros((hard_rows.shape[0] + q, r + q))
         G[: hard_rows.shape[0], :r] = hard_rows
         if q:
@@ -271,7 +280,7 @@ class ReducedCascadeBackend:
         if hard.contains(x, self.settings.freeze_tol):
             return x
         r = Z.shape[1]
-        rows, lower, upper = hard.in_reduced(x0, Z)
+        rows, lower, upper = hard.in_reduced(x0, Z, self.settings.freeze_tol)
         y, message = self.subsolver.solve(np.eye(r), Z.T @ x0, rows, lower, upper, key=key)
         if y is None:
             return f"min-norm pass: {message}"
