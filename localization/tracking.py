@@ -50,6 +50,35 @@ def _result(pose: PoseResult, point_idx: np.ndarray, feature_idx: np.ndarray) ->
     )
 
 
+def _match_from_pose(
+    transform_camera_to_world: np.ndarray,
+    points_world: np.ndarray,
+    descriptors: np.ndarray,
+    frame,
+    tree,
+    stereo,
+    match,
+    radius_px: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Match landmarks (L, 3) in front of a camera pose to the frame's features within a window.
+
+    Returns:
+        (landmark indices, feature indices) of the matches, each (M,).
+    """
+    pose = transform_camera_to_world
+    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
+    front = np.flatnonzero(points_camera[:, 2] > 0.1)
+    point_idx, feature_idx = match_in_window(
+        stereo.project(points_camera[front]),
+        descriptors[front],
+        tree,
+        frame.descriptors,
+        radius_px,
+        match,
+    )
+    return front[point_idx], feature_idx
+
+
 def track_landmarks(
     frame: Frame,
     tree: cKDTree,
@@ -75,17 +104,9 @@ def track_landmarks(
     Returns:
         The estimate of the last pass that succeeded (pass one if pass two is refused).
     """
-    points_camera = (points_world - prediction[:3, 3]) @ prediction[:3, :3]
-    front = np.flatnonzero(points_camera[:, 2] > 0.1)
-    point_idx, feature_idx = match_in_window(
-        stereo.project(points_camera[front]),
-        descriptors[front],
-        tree,
-        frame.descriptors,
-        match.search_radius_px,
-        match,
+    point_idx, feature_idx = _match_from_pose(
+        prediction, points_world, descriptors, frame, tree, stereo, match, match.search_radius_px
     )
-    point_idx = front[point_idx]
     first = estimate_pose(
         points_world[point_idx],
         frame.uv[feature_idx],
@@ -99,17 +120,16 @@ def track_landmarks(
     if not first.success:
         return first_result
     pose = first.transform_camera_to_world
-    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
-    front = np.flatnonzero(points_camera[:, 2] > 0.1)
-    point_idx, feature_idx = match_in_window(
-        stereo.project(points_camera[front]),
-        descriptors[front],
+    point_idx, feature_idx = _match_from_pose(
+        pose,
+        points_world,
+        descriptors,
+        frame,
         tree,
-        frame.descriptors,
-        match.refine_radius_px,
+        stereo,
         match,
+        match.refine_radius_px,
     )
-    point_idx = front[point_idx]
     if len(point_idx) < pose_params.min_inliers:
         return first_result
     matched_world, matched_uv = points_world[point_idx], frame.uv[feature_idx]

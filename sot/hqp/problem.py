@@ -67,11 +67,6 @@ class Problem:
     upper: np.ndarray
     levels: tuple[WeightedLevel, ...]
 
-    @property
-    def equality_only(self) -> bool:
-        """True if no level holds an inequality row."""
-        return all(level.C.shape[0] == 0 for level in self.levels)
-
     def signature(self) -> tuple[tuple[int, int], ...]:
         """Row counts (m_k, q_k) per level, used to decide whether warm starts apply."""
         return tuple((lv.A.shape[0], lv.C.shape[0]) for lv in self.levels)

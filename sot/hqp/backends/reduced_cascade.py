@@ -244,8 +244,7 @@ class ReducedCascadeBackend:
         r = Z.shape[1]
         C = level.C
         q = C.shape[0]
-        rows_norm = np.concatenate([np.einsum("ij,ij->i", m, m) for m in (level.A, C)])
-        mu = self.settings.regularization * max(1.0, float(rows_norm.max(initial=0.0)))
+        mu = self.settings.regularization * level.scale
         H = np.zeros((r + q, r + q))
         H[:r, :r] = M.T @ M + mu * np.eye(r)
         H[r:, r:] = np.eye(q)
