@@ -7,12 +7,15 @@ the feet. sotnav runs the strict hierarchy [feet] > [CoM] > [waist, hand] > [pos
 pink runs the same tasks weighted, with daqp and with quadprog.
 
 A tick is kinematics + building the QP + solving + integrating. Everything is measured in this
-run. The last line is ``ik_tick_ratio_vs_pink=<sotnav median / best pink median>``.
+run, and the four runs are interleaved in blocks of BLOCK ticks (each keeps its own state), so
+that a load change on a shared machine hits all of them alike instead of whichever runs at that
+moment. The last line is ``ik_tick_ratio_vs_pink=<sotnav median / best pink median>``.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,6 +37,7 @@ DT = 0.005
 TICKS = 1000
 GAIN = 0.5  # pink's gain: fraction of the error removed per tick; sotnav's λ = GAIN / DT
 CONFLICT_S = (2.0, 3.0)
+BLOCK = 50  # ticks a run advances before the next run takes over (interleaving)
 
 
 @dataclass
@@ -80,7 +84,7 @@ def frame_position(model, data, frame_id) -> np.ndarray:
     return data.oMf[frame_id].translation.copy()
 
 
-def run_sotnav(robot, feedforward: bool) -> Run:
+def run_sotnav(robot, feedforward: bool) -> Iterator[Run]:
     model = robot.model
     frames = robot.frames
     q = robot.half_sitting()
@@ -123,10 +127,10 @@ def run_sotnav(robot, feedforward: bool) -> Run:
         run.record("com", float(np.linalg.norm(errors["com"])))
         run.record("hand", float(np.linalg.norm(errors["hand"])))
         run.record("waist", float(np.linalg.norm(errors["waist"])))
-    return run
+        yield run
 
 
-def run_pink(robot, solver: str) -> Run:
+def run_pink(robot, solver: str) -> Iterator[Run]:
     import pink
     from pink.limits import ConfigurationLimit
     from pink.limits import VelocityLimit as PinkVelocityLimit
@@ -185,7 +189,22 @@ def run_pink(robot, solver: str) -> Run:
         run.record("hand", float(np.linalg.norm(data.oMf[hand_id].translation - h)))
         waist_rotation = data.oMf[model.getFrameId(frames.waist)].rotation
         run.record("waist", float(np.linalg.norm(pin.log3(waist_rotation @ waist_rotation0.T))))
-    return run
+        yield run
+
+
+def interleaved(generators: list[Iterator[Run]], block: int = BLOCK) -> list[Run]:
+    """Advance every run ``block`` ticks in turn until all are done; their final records."""
+    runs: list[Run | None] = [None] * len(generators)
+    active = list(range(len(generators)))
+    while active:
+        for index in list(active):
+            for _ in range(block):
+                try:
+                    runs[index] = next(generators[index])
+                except StopIteration:
+                    active.remove(index)
+                    break
+    return runs  # type: ignore[return-value]
 
 
 def describe(run: Run) -> dict[str, float]:
@@ -204,12 +223,14 @@ def describe(run: Run) -> dict[str, float]:
 
 def main() -> None:
     robot = load_robot("hrp2")
-    runs = [
-        run_sotnav(robot, feedforward=True),
-        run_sotnav(robot, feedforward=False),
-        run_pink(robot, "daqp"),
-        run_pink(robot, "quadprog"),
-    ]
+    runs = interleaved(
+        [
+            run_sotnav(robot, feedforward=True),
+            run_sotnav(robot, feedforward=False),
+            run_pink(robot, "daqp"),
+            run_pink(robot, "quadprog"),
+        ]
+    )
     rows = {run.name: describe(run) for run in runs}
     header = f"{'system':<40} {'median µs':>10} {'p90 µs':>9}"
     print(header)

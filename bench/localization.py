@@ -2,7 +2,10 @@
 the odd frames, at full resolution and about 320 px wide, beside an OpenCV ORB baseline (ORB +
 BFMatcher + solvePnPRansac(SQPnP) + solvePnPRefineLM) on the same frames in the same run.
 
-The 320 px rate and its ratio to ORB are medians over alternating sotnav / ORB passes.
+The 320 px rate and its ratio to ORB are medians over alternating sotnav / ORB passes. sotnav runs
+its default localizer (front end on demand, block-matching depth), and for reference the eager
+front end and the epipolar depth; "depth" in the per-stage times is included in "pose" on demand
+(the depths are computed while tracking).
 
 Run: ``.venv/bin/python bench/localization.py [--data DIR]`` (one core: the script sets
 ``OMP_NUM_THREADS`` / ``OPENBLAS_NUM_THREADS`` to 1 unless given, and ``cv2.setNumThreads(1)``).
@@ -46,9 +49,9 @@ def _resized(sequence: KittiSequence, frame: int, size: tuple[int, int]) -> tupl
     return tuple(cv2.resize(image, size, interpolation=cv2.INTER_AREA) for image in (left, right))
 
 
-def run_sotnav(sequence, scale, images, depth_method):
+def run_sotnav(sequence, scale, images, depth_method, on_demand=True):
     stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
-    mapping, params = kitti_params(scale, depth_method)
+    mapping, params = kitti_params(scale, depth_method, on_demand)
     keyframes = ((i, *images[i], sequence.pose(i)) for i in range(0, 51, 2))
     prior_map = build_map_from_poses(keyframes, stereo, mapping)
     localizer = StereoLocalizer(prior_map, params, stereo)
@@ -192,19 +195,24 @@ def main() -> None:
     for label, scale in (("full", 1.0), ("320", WIDTH_320 / sequence.stereo.width)):
         stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
         images = {i: _resized(sequence, i, (stereo.width, stereo.height)) for i in range(51)}
-        for method in ("block_matching", "epipolar"):
-            err, rot, times, stages = run_sotnav(sequence, scale, images, method)
+        for method, on_demand in (
+            ("block_matching", True),
+            ("block_matching", False),
+            ("epipolar", True),
+        ):
+            err, rot, times, stages = run_sotnav(sequence, scale, images, method, on_demand)
             per_stage = ", ".join(
                 f"{name.removesuffix('_s')} {1000 * stages[name]:.2f}"
                 for name in ("detect_s", "describe_s", "depth_s", "pose_s")
             )
+            mode = "on demand" if on_demand else "eager"
             print(
-                f"sotnav[{label} {stereo.width}x{stereo.height} depth={method}]: median "
+                f"sotnav[{label} {stereo.width}x{stereo.height} depth={method} {mode}]: median "
                 f"{100 * np.median(err):.2f} cm, max {100 * err.max():.2f} cm, median rotation "
                 f"{np.degrees(np.median(rot)):.3f} deg, rate {1 / np.median(times):.1f} Hz "
                 f"(median ms per stage: {per_stage})"
             )
-            if method == "block_matching":
+            if method == "block_matching" and on_demand:
                 figures[label] = (np.median(err), 1 / np.median(times))
         err, rot, times = run_orb(sequence, scale, images)
         print(

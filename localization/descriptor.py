@@ -84,20 +84,47 @@ def describe(
         (N, 16) float32 unit descriptors (all-zero rows for perfectly flat windows).
     """
     count = len(uv_level)
-    sums = np.zeros((count, 3, 3, 4))
-    offsets = np.array([-params.subregion_px, 0, params.subregion_px])
+    sums = np.empty((count, 36))
+    step = params.subregion_px
     centre = np.rint(uv_level).astype(np.int64)
     for index, integral in enumerate(integrals):
         selected = np.flatnonzero(level == index)
         if selected.size == 0:
             continue
         height, width = (integral.shape[0] - 1) // 4, integral.shape[1] - 1
-        cols = np.clip(centre[selected, 0, None] + offsets, 0, width)  # (S, 3)
-        rows = np.clip(centre[selected, 1, None] + offsets, 0, height)  # (S, 3)
-        channel_rows = rows[:, :, None] + height * np.arange(4)  # (S, 3, 4)
-        flat = channel_rows[:, :, None, :] * (width + 1) + cols[:, None, :, None]  # (S, 3, 3, 4)
-        sums[selected] = np.take(integral, flat)
-    boxes = sums[:, 1:, 1:] - sums[:, :-1, 1:] - sums[:, 1:, :-1] + sums[:, :-1, :-1]
-    descriptors = boxes.reshape(count, DESCRIPTOR_SIZE)
-    norm = np.linalg.norm(descriptors, axis=1, keepdims=True)
-    return (descriptors / np.maximum(norm, 1e-12)).astype(np.float32)
+        # the 3 × 3 corners of the 2 × 2 sub-regions, clipped to the image, in all 4 channels
+        cols = np.clip(centre[selected, 0], step, max(width - step, step))
+        rows = np.clip(centre[selected, 1], step, max(height - step, step))
+        base = (rows - step) * (width + 1) + (cols - step)
+        corners = base[:, None] + _corner_offsets(height, width, step)
+        sums[selected] = integral.reshape(-1)[corners]
+    descriptors = sums @ _BOX_SUMS  # (N, 16): box sums from the 36 integral-image corners
+    norm = np.sqrt(np.einsum("ij,ij->i", descriptors, descriptors))
+    descriptors /= np.maximum(norm, 1e-12)[:, None]
+    return descriptors.astype(np.float32)
+
+
+def _box_sum_matrix() -> np.ndarray:
+    """(36, 16) ±1 matrix from the integral image at the 3 × 3 × 4 corners (row, column,
+    channel) to the 2 × 2 × 4 sub-region sums (row, column, channel), both row-major."""
+    matrix = np.zeros((3, 3, 4, 2, 2, 4))
+    for i in range(2):
+        for j in range(2):
+            for channel in range(4):
+                matrix[i + 1, j + 1, channel, i, j, channel] = 1.0
+                matrix[i, j, channel, i, j, channel] = 1.0
+                matrix[i, j + 1, channel, i, j, channel] = -1.0
+                matrix[i + 1, j, channel, i, j, channel] = -1.0
+    return matrix.reshape(36, DESCRIPTOR_SIZE)
+
+
+_BOX_SUMS = _box_sum_matrix()
+
+
+def _corner_offsets(height: int, width: int, step: int) -> np.ndarray:
+    """(36,) flat offsets of the 3 × 3 × 4 corners from the top-left one in a stacked integral."""
+    stride = width + 1
+    rows = np.arange(3)[:, None, None] * step * stride
+    cols = np.arange(3)[None, :, None] * step
+    channels = np.arange(4)[None, None, :] * height * stride
+    return (rows + cols + channels).reshape(36)

@@ -74,18 +74,42 @@ def build_pyramid(image: np.ndarray, num_levels: int) -> list[np.ndarray]:
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 10, 0.03)
 
 
-def detect_corners(pyramid: list[np.ndarray], params: FeatureParams) -> Corners:
+def refine_corners(image: np.ndarray, uv: np.ndarray, border_px: int) -> np.ndarray:
+    """Sub-pixel positions (``cv2.cornerSubPix``) of (N, 2) level-0 corners of an image [px].
+
+    A corner whose refinement leaves the ``border_px`` frame keeps its input position.
+    """
+    if len(uv) == 0:
+        return np.array(uv, dtype=np.float64)
+    height, width = image.shape
+    found = cv2.cornerSubPix(
+        image, uv.astype(np.float32).reshape(-1, 1, 2), (3, 3), (-1, -1), _SUBPIX_CRITERIA
+    )
+    refined = found.reshape(-1, 2).astype(np.float64)
+    inside = np.all(
+        (refined >= border_px) & (refined <= [width - 1 - border_px, height - 1 - border_px]),
+        axis=1,
+    )
+    return np.where(inside[:, None], refined, uv)
+
+
+def detect_corners(
+    pyramid: list[np.ndarray], params: FeatureParams, subpixel: bool | None = None
+) -> Corners:
     """Detect Harris corners on every pyramid level.
 
     Args:
         pyramid: Levels from :func:`build_pyramid`, uint8.
         params: Detector parameters.
+        subpixel: Refine the level-0 corners; ``params.subpixel`` if None (on-demand frames
+            refine later, see :func:`refine_corners`).
 
     Returns:
         The corners of all levels, level 0 first.
     """
     areas = np.array([level.size for level in pyramid], dtype=float)
     budgets = np.maximum(4, np.round(params.max_features * areas / areas.sum())).astype(int)
+    subpixel = params.subpixel if subpixel is None else subpixel
     uv_all, level_all, uv_level_all = [], [], []
     for index, image in enumerate(pyramid):
         height, width = image.shape
@@ -106,7 +130,7 @@ def detect_corners(pyramid: list[np.ndarray], params: FeatureParams) -> Corners:
         )
         if found is None:
             continue
-        if params.subpixel and index == 0:
+        if subpixel and index == 0:
             found = cv2.cornerSubPix(image, found, (3, 3), (-1, -1), _SUBPIX_CRITERIA)
         uv_level = found.reshape(-1, 2).astype(np.float64)
         # keep refined corners inside the border

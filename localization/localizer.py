@@ -45,6 +45,9 @@ class LocalizerParams:
         nearby_keyframes: Keyframes tested when re-localizing near the last pose (the frame after
             a re-localization, whose motion is unknown, if map tracking fails) [-].
         max_failures: Consecutive frames without a map-based pose before declaring lost [-].
+        vo_landmarks: Features of the previous frame (an evenly strided subset) that visual
+            odometry uses as landmarks, 0 for all; their depth is computed only when VO runs
+            on an on-demand frame [-].
         vo_variance_per_frame: Variance added per VO frame to the pose covariance [m², rad²].
         calibration_tolerance: Relative tolerance of the rig-versus-map calibration check [-].
     """
@@ -58,12 +61,15 @@ class LocalizerParams:
         default_factory=lambda: VisibilityParams(num_keyframes=4, max_view_angle_rad=np.pi / 2)
     )
     max_failures: int = 100
+    vo_landmarks: int = 0
     vo_variance_per_frame: float = 1e-4
     calibration_tolerance: float = 1e-3
 
     def __post_init__(self) -> None:
         if self.max_failures < 1:
             raise ParameterError(f"max_failures must be >= 1, got {self.max_failures}")
+        if self.vo_landmarks < 0:
+            raise ParameterError(f"vo_landmarks must be >= 0 (0: all), got {self.vo_landmarks}")
         if self.vo_variance_per_frame < 0 or self.calibration_tolerance <= 0:
             raise ParameterError("vo_variance_per_frame >= 0 and calibration_tolerance > 0")
 
@@ -80,7 +86,8 @@ class LocalizationResult:
         num_matches: Putative correspondences of the returned estimate [-].
         num_inliers: Inliers among those correspondences [-].
         rms_px: RMS reprojection error of the inliers [px] (inf when none).
-        timings_s: Compute time per stage and in total [s].
+        timings_s: Compute time per stage and in total [s] (``depth_s`` and ``subpixel_s`` of
+            an on-demand frame are spent, and counted, inside ``pose_s``).
         reason: Why the map-based pose failed, if it did.
     """
 
@@ -150,7 +157,7 @@ class StereoLocalizer:
         self._last_pose: np.ndarray | None = None
         self._velocity = np.eye(4)  # last_M_current of the last motion
         self._velocity_known = False
-        self._previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # VO landmarks
+        self._previous: tuple[Frame, np.ndarray] | None = None  # VO: last frame and its pose
         self._vo_covariance = np.zeros((6, 6))
 
     @property
@@ -191,7 +198,15 @@ class StereoLocalizer:
                 False, prediction, np.eye(6), np.zeros(0, bool), np.inf, "no previous frame"
             )
             return TrackResult(refused, 0, 0, empty, empty.copy())
-        points_world, descriptors, _ = self._previous
+        previous, pose = self._previous
+        chosen = np.arange(len(previous))
+        limit = self.params.vo_landmarks
+        if 0 < limit < len(chosen):
+            chosen = chosen[:: -(-len(chosen) // limit)]
+        previous.compute_depth(chosen)  # on-demand frames: the landmarks are needed only now
+        chosen = chosen[previous.has_depth[chosen]]
+        points_world = previous.points_camera[chosen] @ pose[:3, :3].T + pose[:3, 3]
+        descriptors = previous.descriptors[chosen]
         return track_landmarks(
             frame,
             tree,
@@ -283,6 +298,7 @@ class StereoLocalizer:
                 else:
                     reason += f"; visual odometry failed: {odometry.pose.reason}"
         pose_done = time.perf_counter()
+        timings.update(frame.timings_s)  # on-demand depth / sub-pixel work done while tracking
         timings["features_s"] = features_done - start
         timings["pose_s"] = pose_done - features_done
         return self._update(frame, status, result, reason, timings, start)
@@ -334,9 +350,7 @@ class StereoLocalizer:
             self._velocity_known = False
         self._last_pose = pose.copy()
         self._lost = False
-        depth = frame.has_depth
-        world = frame.points_camera[depth] @ pose[:3, :3].T + pose[:3, 3]
-        self._previous = (world, frame.descriptors[depth], frame.uv[depth])
+        self._previous = (frame, pose.copy())
         timings["total_s"] = time.perf_counter() - start
         return LocalizationResult(
             status,

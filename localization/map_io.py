@@ -22,6 +22,7 @@ import numpy as np
 from localization.camera import RectifiedStereo
 from localization.errors import CalibrationError, MapError, MapFormatError
 from localization.prior_map import PriorMap
+from sot.fileio import write_atomically
 
 MAGIC = b"SOTNAVMAP\n"
 FORMAT_VERSION = 1
@@ -89,12 +90,49 @@ def map_from_bytes(data: bytes, source: str = "<bytes>") -> PriorMap:
         raise MapFormatError(f"{source}: invalid map content ({error})") from error
 
 
+def _as_path(path: object, where: str) -> Path:
+    if not isinstance(path, (str, os.PathLike)) or not str(path):
+        raise MapFormatError(f"{where}: path={path!r} must be a file path (str or pathlib.Path)")
+    return Path(path)
+
+
+def write_bytes_atomically(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in the same folder, fsync and rename.
+
+    Readers see the previous file or the complete new one; on any exception (or interruption)
+    the temporary file is removed and ``path`` is untouched (:func:`sot.fileio.write_atomically`,
+    after the map-specific checks below).
+
+    Raises:
+        IsADirectoryError: If ``path`` is a directory.
+        FileNotFoundError: If the parent folder does not exist.
+    """
+    if path.is_dir():
+        raise IsADirectoryError(f"cannot write map {str(path)!r}: it is a directory; pass a file")
+    if not path.parent.is_dir():
+        raise FileNotFoundError(
+            f"cannot write map {str(path)!r}: folder {str(path.parent)!r} does not exist; create "
+            "it first"
+        )
+    write_atomically(path, lambda stream: stream.write(data))
+
+
 def save_map(prior_map: PriorMap, path: str | Path) -> None:
-    """Write a map file atomically (temporary file then rename)."""
-    path = Path(path)
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_bytes(map_to_bytes(prior_map))
-    os.replace(temporary, path)
+    """Write a map file atomically (temporary file in the same folder, fsync, rename).
+
+    An earlier file at ``path`` stays intact until the new one is complete.
+
+    Raises:
+        MapFormatError: If ``prior_map`` is not a :class:`PriorMap` or ``path`` not a path.
+        IsADirectoryError: If ``path`` is a directory.
+        FileNotFoundError: If the folder of ``path`` does not exist.
+    """
+    if not isinstance(prior_map, PriorMap):
+        raise MapFormatError(
+            f"save_map: prior_map must be a localization.prior_map.PriorMap, got "
+            f"{type(prior_map).__name__}"
+        )
+    write_bytes_atomically(_as_path(path, "save_map"), map_to_bytes(prior_map))
 
 
 def load_map(path: str | Path) -> PriorMap:
@@ -102,9 +140,15 @@ def load_map(path: str | Path) -> PriorMap:
 
     Raises:
         FileNotFoundError: If the file does not exist.
-        MapFormatError: If it is corrupt, truncated or of another format version.
+        IsADirectoryError: If ``path`` is a directory.
+        MapFormatError: If it is corrupt, truncated or of another format version, or ``path``
+            is not a path.
     """
-    path = Path(path)
+    path = _as_path(path, "load_map")
+    if path.is_dir():
+        raise IsADirectoryError(
+            f"map file {path} is a directory; pass the file written by `sotnav map`"
+        )
     if not path.is_file():
-        raise FileNotFoundError(f"map file {path} does not exist")
+        raise FileNotFoundError(f"map file {path} does not exist; build one with `sotnav map`")
     return map_from_bytes(path.read_bytes(), str(path))

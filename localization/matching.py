@@ -27,6 +27,9 @@ class MatchParams:
         max_descriptor_distance: Largest accepted Euclidean distance of unit descriptors [-].
         ratio: The best distance must be below ``ratio`` × the second best in the window [-].
         candidates: Nearest features examined per point [-].
+        first_pass_points: Landmarks matched by tracking's first (wide-window) pass, an evenly
+            strided subset of the predicted-visible ones, best ranked first; 0 matches all. The
+            second pass always matches all of them [-].
     """
 
     search_radius_px: float = 30.0
@@ -34,6 +37,7 @@ class MatchParams:
     max_descriptor_distance: float = 0.45
     ratio: float = 0.9
     candidates: int = 8
+    first_pass_points: int = 0
 
     def __post_init__(self) -> None:
         if self.search_radius_px <= 0 or self.refine_radius_px <= 0:
@@ -42,6 +46,10 @@ class MatchParams:
             raise ParameterError("max_descriptor_distance must be in (0, 2]")
         if not 0 < self.ratio <= 1.0 or self.candidates < 1:
             raise ParameterError("ratio must be in (0, 1] and candidates >= 1")
+        if self.first_pass_points < 0:
+            raise ParameterError(
+                f"first_pass_points must be >= 0 (0: all), got {self.first_pass_points}"
+            )
 
 
 def match_in_window(

@@ -19,7 +19,9 @@ PosePredictor = Callable[[ConfigurationMessage, float], np.ndarray]
 class StereoLocalizerPlugin(SensorPlugin):
     """Runs a :class:`StereoLocalizer` on images from ``images_at(time_s)``.
 
-    The estimate's latency is the measured compute time (``time.perf_counter``). If a
+    The estimate's latency is the measured compute time (``time.perf_counter``); its
+    ``info["compute_cpu_s"]`` is the process CPU time of the same work
+    (``time.process_time``: the time it takes on one core, whatever else the machine runs). If a
     ``predict_pose`` callable is given, the last streamed configuration gives the predicted camera
     pose (e.g. from the robot's kinematics and odometry); otherwise the localizer's own
     constant-velocity prediction is used.
@@ -49,7 +51,7 @@ class StereoLocalizerPlugin(SensorPlugin):
 
     def capture(self, time_s: float) -> PoseEstimate | None:
         """Localize the pair captured at ``time_s``; None if the image source has no pair."""
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         pair = self.images_at(time_s)
         if pair is None:
             return None
@@ -58,6 +60,7 @@ class StereoLocalizerPlugin(SensorPlugin):
             predicted = self.predict_pose(self._configuration, time_s)
         result = self.localizer.localize(pair[0], pair[1], predicted)
         latency = time.perf_counter() - start
+        cpu = time.process_time() - start_cpu
         return PoseEstimate(
             source=self.name,
             frame="camera",
@@ -71,6 +74,7 @@ class StereoLocalizerPlugin(SensorPlugin):
                 "num_matches": float(result.num_matches),
                 "num_inliers": float(result.num_inliers),
                 "compute_s": latency,
+                "compute_cpu_s": cpu,
                 "consecutive_failures": float(self.localizer.consecutive_failures),
             },
         )

@@ -13,7 +13,7 @@ repeated. The covariance is the local-frame one, ordered (x, y, z, rx, ry, rz).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Generator
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,6 +47,9 @@ class PoseParams:
         huber_px: Huber loss threshold of the refinement [px].
         min_sigma_px: Floor of the residual standard deviation used in the covariance [px].
         fixed_dof_variance: Variance given to the fixed directions of the 3-DoF mode [m², rad²].
+        first_pass_refinements: Refine / re-select-inliers rounds of tracking's first pass
+            (:func:`localization.tracking.track_landmarks`; its second pass refines again): 1
+            saves a refinement, 2 gives the second pass a better start (KITTI at 320 px) [-].
         seed: Seed of the sampler (each call draws the same samples for the same input) [-].
     """
 
@@ -62,6 +65,7 @@ class PoseParams:
     huber_px: float = 1.0
     min_sigma_px: float = 0.3
     fixed_dof_variance: float = 1e-8
+    first_pass_refinements: int = 2
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -72,6 +76,10 @@ class PoseParams:
             raise ParameterError(f"up_axis_world must be a unit (3,) vector, got {up}")
         if self.score_subset < 8:
             raise ParameterError(f"score_subset must be >= 8, got {self.score_subset}")
+        if self.first_pass_refinements < 1:
+            raise ParameterError(
+                f"first_pass_refinements must be >= 1, got {self.first_pass_refinements}"
+            )
         if self.ransac_hypotheses < 1 or self.min_inliers < 3 or self.lm_iterations < 1:
             raise ParameterError(
                 "need ransac_hypotheses >= 1, min_inliers >= 3, lm_iterations >= 1"
@@ -175,22 +183,24 @@ def _hypotheses_3dof(
     samples = _draw_samples(len(points_world), 2, count, rng)
     a = tilted[samples] @ basis  # (H, 2, 2) plane coordinates
     b = points_world[samples] @ basis
-    a_centred = a - a.mean(axis=1, keepdims=True)
-    b_centred = b - b.mean(axis=1, keepdims=True)
-    dot = np.sum(a_centred * b_centred, axis=(1, 2))
-    cross = np.sum(
-        a_centred[..., 0] * b_centred[..., 1] - a_centred[..., 1] * b_centred[..., 0], axis=1
-    )
-    yaw = np.arctan2(cross, dot)
-    cos, sin = np.cos(yaw), np.sin(yaw)
-    rot2 = np.stack([np.stack([cos, -sin], -1), np.stack([sin, cos], -1)], -2)
-    t2 = b.mean(axis=1) - np.einsum("hij,hj->hi", rot2, a.mean(axis=1))
-    up_skew = skew(up)
+    # the yaw aligning the pair's difference vectors (the centred points are ± half of it)
+    da, db = a[:, 1] - a[:, 0], b[:, 1] - b[:, 0]
+    dot = da[:, 0] * db[:, 0] + da[:, 1] * db[:, 1]
+    cross = da[:, 0] * db[:, 1] - da[:, 1] * db[:, 0]
+    norm = np.hypot(dot, cross)
+    degenerate = norm <= 0.0
+    norm[degenerate] = 1.0
+    cos = np.where(degenerate, 1.0, dot / norm)
+    sin = cross / norm
+    a_mean, b_mean = a.mean(axis=1), b.mean(axis=1)
+    t2 = np.empty_like(a_mean)
+    t2[:, 0] = b_mean[:, 0] - (cos * a_mean[:, 0] - sin * a_mean[:, 1])
+    t2[:, 1] = b_mean[:, 1] - (sin * a_mean[:, 0] + cos * a_mean[:, 1])
     outer = np.outer(up, up)
     rot_up = (
-        np.eye(3)[None] * cos[:, None, None]
-        + sin[:, None, None] * up_skew[None]
-        + (1.0 - cos[:, None, None]) * outer[None]
+        cos[:, None, None] * (np.eye(3) - outer)[None]
+        + sin[:, None, None] * skew(up)[None]
+        + outer[None]
     )
     rotation = rot_up @ prior[:3, :3]
     translation = t2 @ basis.T + up * (prior[:3, 3] @ up)
@@ -226,32 +236,43 @@ def _hypothesis_chunks(
     params: PoseParams,
     prior_pose: np.ndarray | None,
     rng: np.random.Generator,
-) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """Two chunks of hypotheses (rotations, translations): ``RANSAC_CHUNK`` ones, then the rest.
+) -> Generator[tuple[np.ndarray, np.ndarray], int, None]:
+    """Chunks of hypotheses (rotations, translations), as many as the scorer asks for.
 
-    The second chunk is computed only if the first does not pass the adaptive stopping test. In
-    6-DoF mode the prior (if any) leads the first chunk; 3-DoF hypotheses are all computed at once
-    (closed form, no SVD).
+    The first chunk has ``RANSAC_CHUNK`` hypotheses; each later one has the number sent back
+    (at least ``RANSAC_CHUNK // 2``, at most what is left of ``params.ransac_hypotheses``), so a
+    hypothesis is computed only if the adaptive stopping test needs it. In 6-DoF mode the prior
+    (if any) leads the first chunk; 3-DoF hypotheses are all computed at once (closed form, no
+    SVD) and handed out in chunks.
     """
+    total = params.ransac_hypotheses
     if params.mode == "3dof":
         up = np.asarray(params.up_axis_world, dtype=float)
         rotation, translation = _hypotheses_3dof(
-            points_camera, points_world, prior_pose, up, params.ransac_hypotheses, rng
+            points_camera, points_world, prior_pose, up, total, rng
         )
-        yield rotation[:RANSAC_CHUNK], translation[:RANSAC_CHUNK]
-        yield rotation[RANSAC_CHUNK:], translation[RANSAC_CHUNK:]
-        return
-    samples = _draw_samples(len(points_world), 3, params.ransac_hypotheses, rng)
-    for index, chunk in enumerate((samples[:RANSAC_CHUNK], samples[RANSAC_CHUNK:])):
-        rotation, translation = _hypotheses_6dof(points_camera, points_world, chunk)
-        if index == 0 and prior_pose is not None:
-            rotation = np.concatenate([prior_pose[None, :3, :3], rotation])
-            translation = np.concatenate([prior_pose[None, :3, 3], translation])
-        yield rotation, translation
+        total = len(rotation)
+    else:
+        samples = _draw_samples(len(points_world), 3, total, rng)
+        total = len(samples)
+    start, size = 0, RANSAC_CHUNK
+    while start < total:
+        stop = min(start + max(size, RANSAC_CHUNK // 2), total)
+        if params.mode == "3dof":
+            chunk = rotation[start:stop], translation[start:stop]
+        else:
+            chunk = _hypotheses_6dof(points_camera, points_world, samples[start:stop])
+            if start == 0 and prior_pose is not None:
+                chunk = (
+                    np.concatenate([prior_pose[None, :3, :3], chunk[0]]),
+                    np.concatenate([prior_pose[None, :3, 3], chunk[1]]),
+                )
+        start = stop
+        size = yield chunk
 
 
 def _select_hypothesis(
-    chunks: Iterator[tuple[np.ndarray, np.ndarray]],
+    chunks: Generator[tuple[np.ndarray, np.ndarray], int, None],
     points_world: np.ndarray,
     uv: np.ndarray,
     has_depth: np.ndarray,
@@ -262,27 +283,34 @@ def _select_hypothesis(
 
     Scoring stops once the hypotheses scored suffice, at the inlier ratio of the best one so far
     among the correspondences with depth (those the minimal sets are drawn from), to draw an
-    all-inlier minimal set with probability ``params.ransac_confidence``. None if no hypothesis.
+    all-inlier minimal set with probability ``params.ransac_confidence``; the next chunk holds
+    the hypotheses still needed. None if no hypothesis.
     """
     minimal = 3 if params.mode == "6dof" else 2
     depth_count = max(int(has_depth.sum()), 1)
     threshold_sq = params.inlier_threshold_px**2
-    best, best_cost, scored = None, np.inf, 0
-    for rotation, translation in chunks:
-        if len(rotation) == 0:
-            continue
-        error_sq = _hypothesis_errors(rotation, translation, points_world, uv, stereo)
-        cost = np.minimum(error_sq, threshold_sq).sum(axis=1)
-        index = int(np.argmin(cost))
-        scored += len(rotation)
-        if cost[index] < best_cost:
-            best_cost = float(cost[index])
-            best = make_transform(rotation[index], translation[index])
-            ratio = np.count_nonzero((error_sq[index] < threshold_sq) & has_depth) / depth_count
-        if best is not None and scored >= _required_hypotheses(
-            ratio, minimal, params.ransac_confidence
-        ):
-            break
+    best, best_cost, scored, needed = None, np.inf, 0, RANSAC_CHUNK
+    try:
+        rotation, translation = next(chunks)
+        while True:
+            if len(rotation):
+                error_sq = _hypothesis_errors(rotation, translation, points_world, uv, stereo)
+                cost = np.minimum(error_sq, threshold_sq).sum(axis=1)
+                index = int(np.argmin(cost))
+                scored += len(rotation)
+                if cost[index] < best_cost:
+                    best_cost = float(cost[index])
+                    best = make_transform(rotation[index], translation[index])
+                    inliers = (error_sq[index] < threshold_sq) & has_depth
+                    ratio = np.count_nonzero(inliers) / depth_count
+                if best is not None:
+                    required = _required_hypotheses(ratio, minimal, params.ransac_confidence)
+                    if scored >= required:
+                        break
+                    needed = int(min(np.ceil(required), params.ransac_hypotheses)) - scored
+            rotation, translation = chunks.send(max(needed, 1))
+    except StopIteration:
+        pass
     return best
 
 
@@ -294,6 +322,7 @@ def estimate_pose(
     stereo: RectifiedStereo,
     params: PoseParams,
     prior_pose: np.ndarray | None = None,
+    max_refinements: int = 2,
 ) -> PoseResult:
     """Robust camera pose from putative 2D–3D matches.
 
@@ -306,6 +335,8 @@ def estimate_pose(
         params: Estimation parameters.
         prior_pose: (4, 4) predicted ``world_M_camera``; required in 3-DoF mode (it gives z, roll
             and pitch), also tried as a hypothesis in 6-DoF mode.
+        max_refinements: Refine / re-select-inliers rounds after RANSAC (1 when the caller
+            refines again, as tracking's second pass does) [-].
 
     Returns:
         The pose result; ``success`` is False (with a reason) when the inlier tests fail.
@@ -315,6 +346,8 @@ def estimate_pose(
     refused = PoseResult(False, fallback, np.eye(6) * 1e6, np.zeros(count, dtype=bool), np.inf)
     if params.mode == "3dof" and prior_pose is None:
         raise ParameterError("3-DoF pose estimation needs prior_pose (it fixes z, roll and pitch)")
+    if max_refinements < 1:
+        raise ParameterError(f"max_refinements must be >= 1, got {max_refinements}")
     minimal = 3 if params.mode == "6dof" else 2
     depth_index = np.flatnonzero(has_depth)
     if count < params.min_inliers or depth_index.size < minimal:
@@ -338,7 +371,7 @@ def estimate_pose(
         )
     inliers = _inliers(transform, points_world, uv, stereo, params.inlier_threshold_px)
     covariance, rms = refused.covariance, np.inf
-    for _ in range(2):
+    for _ in range(max_refinements):
         if inliers.sum() < params.min_inliers:
             break
         transform, covariance, rms = refine_pose(

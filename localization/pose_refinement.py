@@ -3,9 +3,10 @@
 Minimizes ``Σ ρ(‖z_i − K (R x_i + t)‖)`` (the paper's Eq. 8 with a Huber loss ρ) by iteratively
 reweighted Levenberg–Marquardt with an analytic Jacobian. 6-DoF updates are right perturbations
 ``world_M_camera · exp(ξ)`` with ξ = (v, ω) in the camera frame; 3-DoF updates move x, y in the
-plane orthogonal to the up axis and rotate about it (z, roll and pitch stay fixed). The loop stops
-as soon as a step (accepted or not) moves the reprojections by less than ``CONVERGED_STEP_PX``
-(RMS), so a warm-started refinement costs two or three iterations. The covariance
+plane orthogonal to the up axis and rotate about it (z, roll and pitch stay fixed); their normal
+equations are the 6-DoF ones projected on those three directions. The loop stops as soon as a
+step (accepted or not) moves the reprojections by less than ``CONVERGED_STEP_PX`` (RMS).
+Everything is vectorized over the points, in a (2, K) residual layout. The covariance
 ``σ² (JᵀWJ)⁻¹`` is in the local frame, ordered (x, y, z, rx, ry, rz).
 """
 
@@ -29,56 +30,102 @@ def plane_basis(up: np.ndarray) -> np.ndarray:
     """(3, 2) orthonormal basis (b1, b2) of the plane orthogonal to ``up`` with b1 × b2 = up."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     b1 = helper - up * (helper @ up)
-    b1 /= np.linalg.norm(b1)
-    b2 = np.cross(up, b1)
-    return np.stack([b1, b2], axis=1)
+    b1 /= np.sqrt(b1 @ b1)
+    x, y, z = up
+    b2 = (y * b1[2] - z * b1[1], z * b1[0] - x * b1[2], x * b1[1] - y * b1[0])  # up × b1
+    return np.array([[b1[0], b2[0]], [b1[1], b2[1]], [b1[2], b2[2]]])
 
 
-def _residual(
-    transform: np.ndarray, points_world: np.ndarray, uv: np.ndarray, stereo: RectifiedStereo
-) -> tuple[np.ndarray, np.ndarray]:
-    """Camera points (K, 3) [m] and residuals (K, 2) [px] under ``world_M_camera``."""
-    points_camera = (points_world - transform[:3, 3]) @ transform[:3, :3]
-    inv_z = 1.0 / np.maximum(points_camera[:, 2:], 1e-6)
-    pixels = points_camera[:, :2] * inv_z * (stereo.fx, stereo.fy) + (stereo.cx, stereo.cy)
-    return points_camera, pixels - uv
-
-
-def _jacobian(
+def _evaluate(
     transform: np.ndarray,
-    points_camera: np.ndarray,
     points_world: np.ndarray,
-    stereo: RectifiedStereo,
-    up: np.ndarray | None,
-    basis: np.ndarray | None,
-) -> np.ndarray:
-    """(K, 2, dof) Jacobian of the residuals wrt the update (6-DoF if ``up`` is None)."""
-    fx, fy = stereo.fx, stereo.fy
-    inv_z = 1.0 / np.maximum(points_camera[:, 2], 1e-6)
-    xz, yz = points_camera[:, 0] * inv_z, points_camera[:, 1] * inv_z
-    if up is None:
-        jacobian = np.zeros((len(inv_z), 2, 6))
-        jacobian[:, 0, 0] = -fx * inv_z
-        jacobian[:, 0, 2] = fx * xz * inv_z
-        jacobian[:, 0, 3] = fx * xz * yz
-        jacobian[:, 0, 4] = -fx * (1.0 + xz * xz)
-        jacobian[:, 0, 5] = fx * yz
-        jacobian[:, 1, 1] = -fy * inv_z
-        jacobian[:, 1, 2] = fy * yz * inv_z
-        jacobian[:, 1, 3] = fy * (1.0 + yz * yz)
-        jacobian[:, 1, 4] = -fy * xz * yz
-        jacobian[:, 1, 5] = -fy * xz
-        return jacobian
-    rotation, translation = transform[:3, :3], transform[:3, 3]
-    d_pixel = np.zeros((len(inv_z), 2, 3))
-    d_pixel[:, 0, 0] = fx * inv_z
-    d_pixel[:, 0, 2] = -fx * xz * inv_z
-    d_pixel[:, 1, 1] = fy * inv_z
-    d_pixel[:, 1, 2] = -fy * yz * inv_z
-    d_point = np.empty((len(inv_z), 3, 3))
-    d_point[:, :, :2] = -rotation.T @ basis
-    d_point[:, :, 2] = -(np.cross(up, points_world - translation) @ rotation)
-    return d_pixel @ d_point
+    focal: np.ndarray,
+    offset: np.ndarray,
+    huber_px: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Residuals of ``world_M_camera`` with their Huber IRLS weights.
+
+    Args:
+        transform: (4, 4) ``world_M_camera``.
+        points_world: (3, K) world points, transposed [m].
+        focal: (2, 1) (fx, fy) [px].
+        offset: (2, K) principal point minus the observed pixels [px].
+        huber_px: Huber threshold [px].
+
+    Returns:
+        Camera points (3, K) [m] with the inverse depth in place of z [1/m], residuals (2, K)
+        (u then v) [px], weights (K,) and the weighted cost ``Σ w ‖r‖²`` [px²].
+    """
+    rotation_t = transform[:3, :3].T
+    points = rotation_t @ points_world  # (3, K)
+    points -= (rotation_t @ transform[:3, 3])[:, None]
+    inv_z = points[2]
+    np.maximum(inv_z, 1e-6, out=inv_z)
+    np.reciprocal(inv_z, out=inv_z)
+    residual = points[:2] * inv_z
+    residual *= focal
+    residual += offset
+    norm_sq = residual[0] * residual[0]
+    norm_sq += residual[1] * residual[1]
+    weights = np.minimum(huber_px / np.sqrt(np.maximum(norm_sq, 1e-24)), 1.0)
+    return points, residual, weights, float(weights @ norm_sq)
+
+
+def _normal_equations(
+    points: np.ndarray,
+    residual: np.ndarray,
+    weights: np.ndarray,
+    focal: np.ndarray,
+    mapping: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted normal matrix (dof, dof) and gradient (dof,) of the residuals.
+
+    The analytic Jacobian of the right perturbation ``world_M_camera · exp(ξ)``, ξ = (v, ω),
+    is built as (6, 2, K) rows (one per parameter; u residuals, then v); a 3-DoF update is the
+    right perturbation ``mapping @ step``, so its normal equations are the 6-DoF ones projected
+    by the (6, 3) ``mapping``. ``points`` is the (3, K) output of :func:`_evaluate`.
+    """
+    count = residual.shape[1]
+    inv_z = points[2]
+    xz = points[0] * inv_z
+    yz = points[1] * inv_z
+    jacobian = np.empty((6, 2, count))
+    np.negative(inv_z, out=jacobian[0, 0])
+    jacobian[0, 1] = 0.0
+    jacobian[1, 0] = 0.0
+    jacobian[1, 1] = jacobian[0, 0]
+    np.multiply(xz, inv_z, out=jacobian[2, 0])
+    np.multiply(yz, inv_z, out=jacobian[2, 1])
+    np.multiply(xz, yz, out=jacobian[3, 0])
+    np.multiply(yz, yz, out=jacobian[3, 1])
+    jacobian[3, 1] += 1.0
+    np.multiply(xz, xz, out=jacobian[4, 0])
+    jacobian[4, 0] += 1.0
+    np.negative(jacobian[4, 0], out=jacobian[4, 0])
+    np.negative(jacobian[3, 0], out=jacobian[4, 1])
+    jacobian[5, 0] = yz
+    np.negative(xz, out=jacobian[5, 1])
+    jacobian *= focal
+    flat = jacobian.reshape(6, 2 * count)
+    weighted = (jacobian * weights).reshape(6, 2 * count)
+    normal = weighted @ flat.T
+    gradient = weighted @ residual.reshape(-1)
+    if mapping is None:
+        return normal, gradient
+    return mapping.T @ normal @ mapping, mapping.T @ gradient
+
+
+def _planar_mapping(transform: np.ndarray, up: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """(6, 3) right perturbation (v, ω) of a 3-DoF step (planar translation, yaw about up).
+
+    ``t + basis · s`` is ``t + R v`` with ``v = Rᵀ basis s``, and ``exp(θ up) R`` is
+    ``R exp(θ Rᵀ up)``; the columns are orthonormal.
+    """
+    rotation_t = transform[:3, :3].T
+    mapping = np.zeros((6, 3))
+    mapping[:3, :2] = rotation_t @ basis
+    mapping[3:, 2] = rotation_t @ up
+    return mapping
 
 
 def _apply(
@@ -92,23 +139,6 @@ def _apply(
         updated[:3, :3] = cv2.Rodrigues(up * step[2])[0] @ transform[:3, :3]
         updated[:3, 3] = transform[:3, 3] + basis @ step[:2]
     return updated
-
-
-def _huber(residual: np.ndarray, huber_px: float) -> tuple[np.ndarray, float]:
-    """Per-point IRLS weights (K,) and the weighted cost ``Σ w ‖r‖²`` [px²]."""
-    norm_sq = np.einsum("ij,ij->i", residual, residual)
-    norm = np.sqrt(norm_sq)
-    weights = np.where(norm <= huber_px, 1.0, huber_px / np.maximum(norm, 1e-12))
-    return weights, float(weights @ norm_sq)
-
-
-def _normal_equations(
-    jacobian: np.ndarray, weights: np.ndarray, residual: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Weighted normal matrix (dof, dof) and gradient (dof,) of the residuals."""
-    dof = jacobian.shape[2]
-    weighted = (jacobian * weights[:, None, None]).reshape(-1, dof)
-    return weighted.T @ jacobian.reshape(-1, dof), weighted.T @ residual.reshape(-1)
 
 
 def refine_pose(
@@ -133,17 +163,22 @@ def refine_pose(
     """
     up: np.ndarray | None = None
     basis: np.ndarray | None = None
+    mapping: np.ndarray | None = None
     if params.mode == "3dof":
         up = np.asarray(params.up_axis_world, dtype=float)
         basis = plane_basis(up)
+        mapping = _planar_mapping(transform, up, basis)
     count = len(points_world)
+    points_world = np.ascontiguousarray(np.asarray(points_world, dtype=float).T)  # (3, K)
+    focal = np.array([[stereo.fx], [stereo.fy]])
+    offset = np.array([[stereo.cx], [stereo.cy]]) - uv.T
+    huber = params.huber_px
     damping = 1e-3
-    points_camera, residual = _residual(transform, points_world, uv, stereo)
-    weights, cost = _huber(residual, params.huber_px)
-    jacobian = _jacobian(transform, points_camera, points_world, stereo, up, basis)
-    normal, gradient = _normal_equations(jacobian, weights, residual)
+    points, residual, weights, cost = _evaluate(transform, points_world, focal, offset, huber)
+    normal, gradient = _normal_equations(points, residual, weights, focal, mapping)
     converged_sq = CONVERGED_STEP_PX**2 * max(count, 1)
-    diagonal = np.diag_indices(normal.shape[0])
+    dof = normal.shape[0]
+    diagonal = np.diag_indices(dof)
     for _ in range(params.lm_iterations):
         damped = normal.copy()
         damped[diagonal] += damping * (normal[diagonal] + 1e-9)
@@ -153,34 +188,31 @@ def refine_pose(
         step = step.ravel()
         small_step = float(step @ normal @ step) < converged_sq
         candidate = _apply(transform, step, up, basis)
-        new_camera, new_residual = _residual(candidate, points_world, uv, stereo)
-        new_weights, new_cost = _huber(new_residual, params.huber_px)
+        new = _evaluate(candidate, points_world, focal, offset, huber)
+        new_cost = new[3]
         if new_cost >= cost:
             if small_step:  # at the minimum up to noise: no smaller step would matter
                 break
             damping *= 10.0
             continue
         small_step = small_step or cost - new_cost < 1e-6 * cost
-        transform, residual, weights, cost = candidate, new_residual, new_weights, new_cost
-        jacobian = _jacobian(transform, new_camera, points_world, stereo, up, basis)
-        normal, gradient = _normal_equations(jacobian, weights, residual)
+        transform = candidate
+        points, residual, weights, cost = new
+        if up is not None:
+            mapping = _planar_mapping(transform, up, basis)
+        normal, gradient = _normal_equations(points, residual, weights, focal, mapping)
         damping *= 0.3
         if small_step:
             break
-    dof = jacobian.shape[2]
     sigma_sq = max(cost / max(2 * count - dof, 1), params.min_sigma_px**2)
     inverted, inverse = cv2.invert(normal, flags=cv2.DECOMP_CHOLESKY)
     covariance_params = sigma_sq * inverse
     if not inverted or not np.all(np.isfinite(covariance_params)):
         covariance_params = np.eye(dof) * SINGULAR_VARIANCE
-    if up is None:
+    if mapping is None:
         covariance = covariance_params
-    else:
-        rotation_t = transform[:3, :3].T
-        mapping = np.zeros((6, 3))
-        mapping[:3, :2] = rotation_t @ basis
-        mapping[3:, 2] = rotation_t @ up
-        projector = np.eye(6) - mapping @ np.linalg.pinv(mapping)
+    else:  # orthonormal columns: the fixed directions are the complement of their span
+        projector = np.eye(6) - mapping @ mapping.T
         covariance = mapping @ covariance_params @ mapping.T + params.fixed_dof_variance * projector
     covariance = 0.5 * (covariance + covariance.T)
     transform = transform.copy()  # products of exact rotations drift ~1e-16/step: re-project

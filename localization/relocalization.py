@@ -10,6 +10,7 @@ epipolar inliers whose observation has a map point, by the robust 2D–3D estima
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import cv2
@@ -33,6 +34,8 @@ class RelocalizationParams:
         epipolar_threshold_px: RANSAC threshold of the essential matrix [px].
         ratio: Lowe ratio of the descriptor matching [-].
         ransac_iterations: Iterations of the fundamental-matrix RANSAC [-].
+        pose_hypotheses: RANSAC hypotheses of the final 2D–3D pose (more than tracking's: no
+            pose prior, and few matches have a stereo point) [-].
     """
 
     min_matches: int = 20
@@ -40,12 +43,16 @@ class RelocalizationParams:
     epipolar_threshold_px: float = 1.0
     ratio: float = 0.85
     ransac_iterations: int = 500
+    pose_hypotheses: int = 256
 
     def __post_init__(self) -> None:
         if self.min_matches < 8 or not 0 < self.min_inlier_ratio <= 1:
             raise ParameterError("min_matches >= 8 and min_inlier_ratio in (0, 1] needed")
-        if self.ransac_iterations < 1:
-            raise ParameterError(f"ransac_iterations must be >= 1, got {self.ransac_iterations}")
+        if self.ransac_iterations < 1 or self.pose_hypotheses < 1:
+            raise ParameterError(
+                "ransac_iterations and pose_hypotheses must be >= 1, got "
+                f"{self.ransac_iterations} and {self.pose_hypotheses}"
+            )
         if self.epipolar_threshold_px <= 0 or not 0 < self.ratio <= 1:
             raise ParameterError("epipolar_threshold_px > 0 and ratio in (0, 1] needed")
 
@@ -104,6 +111,7 @@ def relocalize(
         )
         if len(frame_idx) < params.min_matches:
             continue
+        frame.refine_subpixel(frame_idx)
         _, mask = cv2.findFundamentalMat(
             frame.uv[frame_idx],
             prior_map.observation_uv[rows][obs_idx],
@@ -127,13 +135,17 @@ def relocalize(
             ratio,
         )
     points = prior_map.points_world[prior_map.observation_point[obs_rows]]
+    frame.compute_depth(frame_idx)
     pose = estimate_pose(
         points,
         frame.uv[frame_idx],
         frame.points_camera[frame_idx],
         frame.has_depth[frame_idx],
         stereo,
-        pose_params,
+        dataclasses.replace(
+            pose_params,
+            ransac_hypotheses=max(pose_params.ransac_hypotheses, params.pose_hypotheses),
+        ),
         prior_map.keyframe_poses[keyframe],
     )
     return RelocalizationResult(pose, keyframe, ratio)

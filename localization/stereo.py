@@ -75,6 +75,7 @@ def feature_disparity(
     uv: np.ndarray,
     stereo: RectifiedStereo,
     params: StereoParams,
+    contrast: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Disparity [px] of each left feature; 0 where no reliable match exists.
 
@@ -84,6 +85,9 @@ def feature_disparity(
         uv: (N, 2) left feature positions [px].
         stereo: The rectified rig (sets the disparity range from the depth range).
         params: Search parameters.
+        contrast: The epipolar method's local-contrast images of the pair, from
+            :func:`local_contrast_pair` (computed here if None; pass them when calling several
+            times on one pair).
 
     Returns:
         (N,) disparities ``u_left - u_right`` [px], 0 for invalid features.
@@ -93,7 +97,25 @@ def feature_disparity(
     d_min, d_max = params.disparity_range_px(stereo)
     if params.method == "block_matching":
         return _block_matching_disparity(left, right, uv, d_min, d_max, params)
-    return _epipolar_disparity(left, right, uv, d_min, d_max, params)
+    if contrast is None:
+        contrast = local_contrast_pair(left, right, params)
+    return _epipolar_disparity(*contrast, uv, d_min, d_max, params)
+
+
+def local_contrast_pair(
+    left: np.ndarray, right: np.ndarray, params: StereoParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """The int16 local-contrast images of a pair that the epipolar search compares.
+
+    Returns:
+        The (H, W) left one, and the right one zero-padded on the left by ``W // 2 + patch_px``
+        columns (room for the largest searched disparity, see ``disparity_range_px``).
+    """
+    right_contrast = _local_contrast(right, params.patch_px)
+    pad = right.shape[1] // 2 + params.patch_px
+    padded = np.zeros((right.shape[0], right.shape[1] + pad), dtype=np.int16)
+    padded[:, pad:] = right_contrast
+    return _local_contrast(left, params.patch_px), padded
 
 
 def _local_contrast(image: np.ndarray, patch_px: int) -> np.ndarray:
@@ -104,14 +126,14 @@ def _local_contrast(image: np.ndarray, patch_px: int) -> np.ndarray:
 
 
 def _epipolar_disparity(
-    left: np.ndarray,
-    right: np.ndarray,
+    left_contrast: np.ndarray,
+    padded: np.ndarray,
     uv: np.ndarray,
     min_disparity_px: float,
     max_disparity_px: float,
     params: StereoParams,
 ) -> np.ndarray:
-    height, width = left.shape
+    height, width = left_contrast.shape
     patch_px = params.patch_px
     radius = patch_px // 2
     d_max = int(np.ceil(max_disparity_px))
@@ -127,11 +149,7 @@ def _epipolar_disparity(
     )
     centre[:, 0] = np.clip(centre[:, 0], radius, width - 1 - radius)
     centre[:, 1] = np.clip(centre[:, 1], radius, height - 1 - radius)
-    left_contrast = _local_contrast(left, patch_px)
-    right_contrast = _local_contrast(right, patch_px)
-    # pad the right image on the left so that every strip starts at a valid column
-    pad = d_max + radius
-    padded = np.pad(right_contrast, ((0, 0), (pad, 0)))
+    pad = padded.shape[1] - width  # >= d_max + radius: every strip starts at a valid column
     rows = centre[:, 1, None] + np.arange(-radius, radius + 1)  # (N, p)
     left_windows = np.lib.stride_tricks.sliding_window_view(left_contrast, patch_px, axis=1)
     right_windows = np.lib.stride_tricks.sliding_window_view(padded, strip_px, axis=1)

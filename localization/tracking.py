@@ -1,11 +1,17 @@
 """Pose of a frame against known landmarks: two-pass window matching and robust estimation.
 
-Pass one matches the landmarks projected with a predicted pose inside a wide window and runs
-RANSAC + Levenberg–Marquardt (:func:`localization.pose.estimate_pose`). Pass two re-projects every
-landmark with that pose, matches inside a narrow window and refines twice (the second time on the
-inliers of the first). The returned counts always describe the correspondences of the returned
-pose, whichever pass produced it.
-"""
+Pass one matches the landmarks projected with a predicted pose (or an evenly strided subset of
+them, ``MatchParams.first_pass_points``) inside a wide window and runs RANSAC +
+Levenberg–Marquardt (:func:`localization.pose.estimate_pose`, with
+``PoseParams.first_pass_refinements`` rounds). Pass two re-projects every landmark with that
+pose, matches inside a narrow window and refines twice (the second time on the inliers of the
+first). The returned counts always describe the correspondences of the returned pose, whichever
+pass produced it.
+
+On an on-demand frame (:class:`localization.frame.FrontendParams`), pass one computes the stereo
+depth of at most ``frame.depth_samples`` matched features (a seeded random subset, the pool of the
+RANSAC minimal sets), and pass two refines the sub-pixel positions of its matches only (when
+deferred)."""
 
 from __future__ import annotations
 
@@ -104,9 +110,21 @@ def track_landmarks(
     Returns:
         The estimate of the last pass that succeeded (pass one if pass two is refused).
     """
+    subset = np.arange(len(points_world))
+    if 0 < match.first_pass_points < len(subset):
+        subset = subset[:: -(-len(subset) // match.first_pass_points)]
     point_idx, feature_idx = _match_from_pose(
-        prediction, points_world, descriptors, frame, tree, stereo, match, match.search_radius_px
+        prediction,
+        points_world[subset],
+        descriptors[subset],
+        frame,
+        tree,
+        stereo,
+        match,
+        match.search_radius_px,
     )
+    point_idx = subset[point_idx]
+    _compute_sampled_depth(frame, feature_idx, pose_params.seed)
     first = estimate_pose(
         points_world[point_idx],
         frame.uv[feature_idx],
@@ -115,6 +133,7 @@ def track_landmarks(
         stereo,
         pose_params,
         prediction,
+        max_refinements=pose_params.first_pass_refinements,
     )
     first_result = _result(first, point_idx, feature_idx)
     if not first.success:
@@ -132,6 +151,7 @@ def track_landmarks(
     )
     if len(point_idx) < pose_params.min_inliers:
         return first_result
+    frame.refine_subpixel(feature_idx)
     matched_world, matched_uv = points_world[point_idx], frame.uv[feature_idx]
     refined, covariance, rms = refine_pose(pose, matched_world, matched_uv, stereo, pose_params)
     inliers = _reprojection_inliers(refined, matched_world, matched_uv, stereo, pose_params)
@@ -142,6 +162,14 @@ def track_landmarks(
             refined, matched_world[inliers], matched_uv[inliers], stereo, pose_params
         )
     return _result(PoseResult(True, refined, covariance, inliers, rms), point_idx, feature_idx)
+
+
+def _compute_sampled_depth(frame: Frame, feature_idx: np.ndarray, seed: int) -> None:
+    """Stereo depth of at most ``frame.depth_samples`` of the matched features (seeded subset)."""
+    if len(feature_idx) > frame.depth_samples:
+        rng = np.random.default_rng(seed)
+        feature_idx = rng.choice(feature_idx, frame.depth_samples, replace=False)
+    frame.compute_depth(feature_idx)
 
 
 def _reprojection_inliers(

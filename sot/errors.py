@@ -34,5 +34,13 @@ class UnknownBackendError(SotError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class ParameterError(SotError, ValueError):
+    """A parameter is outside its valid range; the message gives the range."""
+
+
+class ArgumentTypeError(SotError, TypeError):
+    """An argument has the wrong type; the message names the expected one."""
+
+
 class StackError(SotError, ValueError):
     """A task stack is malformed (unknown task, bad level index, duplicate task...)."""

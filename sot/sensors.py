@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sot.errors import ParameterError
 from sot.validation import as_finite_array
 
 
@@ -87,7 +88,10 @@ class PoseEstimate:
         as_finite_array(self.transform_frame_to_world, "transform_frame_to_world", (4, 4))
         as_finite_array(self.covariance, "covariance", (6, 6))
         if self.latency_s < 0 or not np.isfinite(self.latency_s):
-            raise ValueError(f"latency_s must be finite and >= 0, got {self.latency_s}")
+            raise ParameterError(
+                f"latency_s must be finite and >= 0 [s], got {self.latency_s}; pass the delay "
+                "between capture and availability"
+            )
 
     @property
     def available_time_s(self) -> float:

@@ -18,13 +18,15 @@ off by their weights. The stack can be edited at run time with :meth:`push`, :me
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from sot.errors import NonFiniteError, StackError
+from sot.blas import single_threaded
+from sot.errors import InfeasibleBoundsError, NonFiniteError, ShapeError, StackError
 from sot.hqp import HQPSolution, HQPSolver, Level, SolveStatus
 from sot.validation import as_finite_array
 from tasks.base import EqualityTask, InequalityTask, Task
@@ -60,6 +62,8 @@ class StackProblem:
         slots: Where each task's rows sit.
         errors: Task errors e at the configuration, by task name.
         dt: Control period the problem was built for [s].
+        stacked: Every level's equality rows (A (m, nv), b (m,)) in one buffer, the levels
+            being views of it (handed to the solver to spare a copy), or ``None``.
     """
 
     levels: list[Level]
@@ -68,6 +72,7 @@ class StackProblem:
     slots: list[TaskSlot]
     errors: dict[str, np.ndarray]
     dt: float
+    stacked: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -125,6 +130,8 @@ class Stack:
         self.kinematics = Kinematics(model)
         self.solver = HQPSolver(model.nv, backend=backend)
         self._levels: list[list[Task]] = []
+        self._flat: list[Task] = []  # every task in priority order (cached for the layout key)
+        self._version = 0  # bumped by every push/remove: keys the cached row layout
         self._cached_layout: _Layout | None = None
         self.limits: list[Limit] = []
         for index, level in enumerate(levels):
@@ -133,6 +140,13 @@ class Stack:
         for limit in limits:
             self.add_limit(limit)
         self.last: StackSolution | None = None
+        # the last problem build() returned, and its levels (unit-weighted, checked)
+        self._built: StackProblem | None = None
+        self._built_levels: tuple[Level, ...] = ()
+        no_rows = (np.zeros((0, model.nv)), np.zeros(0))
+        for array in no_rows:
+            array.setflags(write=False)
+        self._no_rows = no_rows
 
     # --- composition -------------------------------------------------------------------------
     @property
@@ -173,9 +187,15 @@ class Stack:
             UnknownFrameError: If the task names a frame the model lacks.
         """
         if not isinstance(task, Task):
-            raise StackError(f"expected a Task, got {type(task).__name__}")
+            raise StackError(
+                f"expected a Task (e.g. tasks.FrameTask), got {type(task).__name__}; build the "
+                "task first, then push it"
+            )
         if any(t.name == task.name for t in self.tasks):
-            raise StackError(f"a task named {task.name!r} is already in the stack")
+            raise StackError(
+                f"a task named {task.name!r} is already in the stack; task names are unique, "
+                "rename one of them"
+            )
         if not 0 <= level <= len(self._levels):
             raise StackError(
                 f"level {level} out of range: the stack has {len(self._levels)} levels, "
@@ -185,6 +205,12 @@ class Stack:
         if level == len(self._levels):
             self._levels.append([])
         self._levels[level].append(task)
+        self._changed()
+
+    def _changed(self) -> None:
+        """Invalidate the cached layout after a change of the stack's composition."""
+        self._version += 1
+        self._flat = [task for level in self._levels for task in level]
 
     def remove(self, task: Task | str) -> Task:
         """Remove a task (by object or name); empty levels are dropped. Returns the task."""
@@ -193,6 +219,7 @@ class Stack:
         self._levels[index] = [t for t in self._levels[index] if t is not target]
         if not self._levels[index]:
             del self._levels[index]
+        self._changed()
         return target
 
     def move(self, task: Task | str, level: int) -> None:
@@ -203,7 +230,10 @@ class Stack:
     def add_limit(self, limit: Limit) -> None:
         """Add a hard limit on v."""
         if not isinstance(limit, Limit):
-            raise StackError(f"expected a Limit, got {type(limit).__name__}")
+            raise StackError(
+                f"expected a Limit (e.g. tasks.JointPositionLimit), got {type(limit).__name__}; "
+                "subclass tasks.Limit for custom bounds"
+            )
         limit.bind(self.model)
         self.limits.append(limit)
 
@@ -212,15 +242,25 @@ class Stack:
         """Build the hierarchical QP at configuration q (nq,) for period dt [s].
 
         The built-in limits always admit v = 0 (a joint outside its range may only move back),
-        so their bounds never cross; bounds from custom limits that cross make the solve raise
+        so their bounds never cross; bounds from custom limits that cross raise
         :class:`~sot.errors.InfeasibleBoundsError`.
 
         Raises:
-            ShapeError, NonFiniteError: On a bad q or a task producing non-finite rows.
+            ShapeError, NonFiniteError: On a bad q, a task producing non-finite rows or a limit
+                returning NaN.
+            InfeasibleBoundsError: If the limits' bounds cross.
             StackError: On a non-positive dt.
         """
         if not (math.isfinite(dt) and dt > 0):
-            raise StackError(f"dt must be finite and > 0 [s], got {dt}")
+            raise StackError(
+                f"dt must be finite and > 0 [s], got {dt}; pass the control period (e.g. 0.005)"
+            )
+        with single_threaded():  # small matrices: BLAS threads only add latency (sot.blas)
+            problem = self._build(q, dt)
+        self._built, self._built_levels = problem, tuple(problem.levels)
+        return problem
+
+    def _build(self, q: np.ndarray, dt: float) -> StackProblem:
         kinematics = self.kinematics
         kinematics.update(q)
         nv = self.model.nv
@@ -229,49 +269,97 @@ class Stack:
         # view on it (fresh buffers every tick: a returned problem is never mutated later).
         A_all = np.empty((layout.n_eq, nv))
         b_all = np.empty(layout.n_eq)
-        C_all = np.empty((layout.n_in, nv))
-        lo_all = np.empty(layout.n_in)
-        hi_all = np.empty(layout.n_in)
+        if layout.n_in:
+            C_all = np.empty((layout.n_in, nv))
+            lo_all = np.empty(layout.n_in)
+            hi_all = np.empty(layout.n_in)
+        else:  # no inequality task: the shared read-only empties
+            C_all, lo_all = self._no_rows
+            hi_all = lo_all
         errors: dict[str, np.ndarray] = {}
         for task, rows, equality, scale in layout.fills:
-            error = task.compute_error(kinematics)
-            errors[task.name] = error
             if equality:
-                A_all[rows] = task.compute_jacobian(kinematics)
-                b_all[rows] = task.velocity_target(error, kinematics)
+                errors[task.name] = task.fill(kinematics, A_all[rows], b_all[rows])
                 if scale != 1.0:
                     A_all[rows] *= scale
                     b_all[rows] *= scale
             else:
+                error = task.compute_error(kinematics)
+                errors[task.name] = error
                 C_all[rows] = task.compute_jacobian(kinematics)
                 lo_all[rows], hi_all[rows] = task.velocity_bounds(error, dt)
         # one finiteness check for all rows (NaN also fails it); bounds may be ±inf
-        if not (
-            np.isfinite(A_all.sum() + b_all.sum() + C_all.sum())
-            and not (np.isnan(lo_all).any() or np.isnan(hi_all).any())
-            and np.all(lo_all <= hi_all)
+        if not math.isfinite(A_all.sum() + b_all.sum()) or (
+            layout.n_in
+            and not (
+                math.isfinite(C_all.sum())
+                and not (np.isnan(lo_all).any() or np.isnan(hi_all).any())
+                and np.all(lo_all <= hi_all)
+            )
         ):
             raise NonFiniteError(
                 "the task rows hold non-finite values or crossed bounds (tasks: "
                 + ", ".join(t.name for t in self.tasks)
                 + "); check the targets and the configuration"
             )
+        empty = self._no_rows  # levels without inequality rows share these (0, nv), (0,) views
         levels = [
             Level.from_checked(
                 A_all[eq], b_all[eq], C_all[inq], lo_all[inq], hi_all[inq], name=name
             )
+            if inq.stop > inq.start
+            else Level.from_checked(A_all[eq], b_all[eq], empty[0], empty[1], empty[1], name=name)
             for eq, inq, name in layout.levels
         ]
-        lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
+        lower, upper = self._bounds(kinematics, dt)
+        return StackProblem(levels, lower, upper, layout.slots, errors, dt, (A_all, b_all))
+
+    def _bounds(self, kinematics: Kinematics, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Intersection of the limits' bounds on v, each (nv,), checked.
+
+        Raises:
+            NonFiniteError: If a limit returns NaN or a misplaced infinity.
+            InfeasibleBoundsError: If the bounds cross (lower > upper), naming the dofs.
+        """
+        nv = self.model.nv
+        lower = upper = None
         for limit in self.limits:
             low, high = limit.velocity_bounds(kinematics, dt)
-            np.maximum(lower, low, out=lower)
-            np.minimum(upper, high, out=upper)
-        return StackProblem(levels, lower, upper, layout.slots, errors, dt)
+            if lower is None:
+                lower = np.array(low, dtype=float)
+                upper = np.array(high, dtype=float)
+                if lower.shape != (nv,) or upper.shape != (nv,):
+                    raise ShapeError(
+                        f"limit {limit.name!r} returned bounds of shapes {lower.shape} and "
+                        f"{upper.shape}, expected ({nv},) each"
+                    )
+            else:
+                np.maximum(lower, low, out=lower)
+                np.minimum(upper, high, out=upper)
+        if lower is None:
+            return np.full(nv, -np.inf), np.full(nv, np.inf)
+        # one test for every failure below: the gap upper - lower is NaN where a bound is NaN
+        # or a misplaced infinity meets an infinite bound, negative where the bounds cross or a
+        # misplaced infinity meets a finite bound
+        if float((upper - lower).min()) >= 0.0:
+            return lower, upper
+        names = ", ".join(limit.name for limit in self.limits)
+        bad = np.isnan(lower) | np.isnan(upper) | (lower == np.inf) | (upper == -np.inf)
+        if bad.any():
+            raise NonFiniteError(
+                f"the limits ({names}) returned NaN, a lower bound +inf or an upper bound -inf "
+                f"at dofs {np.flatnonzero(bad).tolist()}; check the limits and the configuration"
+            )
+        crossed = np.flatnonzero(lower > upper)
+        raise InfeasibleBoundsError(
+            f"the limits ({names}) admit no velocity: lower > upper at dofs {crossed.tolist()} "
+            f"(lower={lower[crossed].tolist()}, upper={upper[crossed].tolist()}); "
+            "fix the custom limit (the built-in ones always admit v = 0)"
+        )
 
     def _layout(self) -> _Layout:
         """Row layout of the stack, rebuilt only when the tasks or their dimensions change."""
-        key = tuple(tuple((id(t), t.dim, t.weight) for t in level) for level in self._levels)
+        key = (self._version, [(t.dim, t.weight) for t in self._flat])
         if self._cached_layout is not None and self._cached_layout.key == key:
             return self._cached_layout
         fills, slots, level_rows = [], [], []
@@ -308,13 +396,25 @@ class Stack:
 
     def solve_problem(self, problem: StackProblem) -> StackSolution:
         """Solve a built problem with the stack's warm solver, checking the result."""
-        hqp = self.solver.solve(problem.levels, lower=problem.lower, upper=problem.upper)
+        built = (  # a problem from build(), its levels untouched: no need to re-check them
+            problem is self._built
+            and len(problem.levels) == len(self._built_levels)
+            and all(map(operator.is_, problem.levels, self._built_levels))
+        )
+        if built or all(
+            isinstance(level, Level) and level.unit_weights for level in problem.levels
+        ):
+            hqp = self.solver.solve_validated(
+                problem.levels, problem.lower, problem.upper, problem.stacked
+            )
+        else:
+            hqp = self.solver.solve(problem.levels, lower=problem.lower, upper=problem.upper)
         status = hqp.status
         v = np.asarray(hqp.x, dtype=float)
         if (
             status is SolveStatus.FAILED
             or v.shape != (self.model.nv,)
-            or not np.all(np.isfinite(v))
+            or not math.isfinite(v.sum())
         ):
             status = SolveStatus.FAILED
             v = np.zeros(self.model.nv)
@@ -327,7 +427,8 @@ class Stack:
 
         Never returns NaN: if the solver fails, v is zero and ``stack.last.status`` is FAILED.
         """
-        return self.solve_problem(self.build(q, dt)).v
+        with single_threaded():
+            return self.solve_problem(self.build(q, dt)).v
 
     def integrate(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
         """Configuration reached from q (nq,) with velocity v (nv,) over dt [s]."""

@@ -6,6 +6,8 @@ expected shape, instead of ``assert`` statements that vanish under ``python -O``
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from sot.errors import NonFiniteError, ShapeError
@@ -26,12 +28,22 @@ def as_finite_array(value: object, name: str, shape: tuple[int | None, ...]) -> 
         ShapeError: If the shape does not match.
         NonFiniteError: If the array holds NaN or inf.
     """
+    if (
+        type(value) is np.ndarray
+        and value.dtype == np.float64
+        and value.shape == shape
+        and math.isfinite(value.sum())
+    ):
+        return value  # fast path of the control loop: the sum is finite only if every entry is
     array = np.asarray(value, dtype=float)
     if array.ndim != len(shape) or any(
         want is not None and got != want for got, want in zip(array.shape, shape, strict=True)
     ):
-        expected = "(" + ", ".join("any" if s is None else str(s) for s in shape) + ")"
-        raise ShapeError(f"{name} has shape {array.shape}, expected {expected}")
+        parts = ["any" if s is None else str(s) for s in shape]
+        expected = "(" + ", ".join(parts) + ("," if len(parts) == 1 else "") + ")"
+        raise ShapeError(
+            f"{name} has shape {array.shape}, expected {expected}; pass an array of that shape"
+        )
     if not np.all(np.isfinite(array)):
         bad = np.flatnonzero(~np.isfinite(array.ravel()))
         raise NonFiniteError(

@@ -41,9 +41,12 @@ class Task(ABC):
         weight: float = 1.0,
     ) -> None:
         if not name:
-            raise TaskError("a task needs a non-empty name")
+            raise TaskError("a task needs a non-empty name; name it, e.g. 'left_foot'")
         if not (np.isfinite(weight) and weight > 0):
-            raise TaskError(f"task {name!r}: weight must be finite and > 0, got {weight}")
+            raise TaskError(
+                f"task {name!r}: weight must be finite and > 0, got {weight}; weights trade tasks "
+                "off inside a level (default 1)"
+            )
         self.name = name
         self.gain = as_gain(gain)
         self.weight = float(weight)
@@ -99,6 +102,20 @@ class EqualityTask(Task):
     def velocity_target(self, error: np.ndarray, kinematics: Kinematics) -> np.ndarray:
         """Right-hand side ``ė* − λ(e) e`` (m,) of the task's rows."""
         return self.compute_feedforward(kinematics) - self.gain(error) * error
+
+    def fill(
+        self, kinematics: Kinematics, jacobian_out: np.ndarray, target_out: np.ndarray
+    ) -> np.ndarray:
+        """Write the task's rows into the stack's buffers; return the error e (m,).
+
+        ``jacobian_out`` (m, nv) receives J and ``target_out`` (m,) receives ``ė* − λ(e) e``.
+        The default composes :meth:`compute_error`, :meth:`compute_jacobian` and
+        :meth:`velocity_target`; the built-in tasks override it with one fused pass.
+        """
+        error = self.compute_error(kinematics)
+        jacobian_out[:] = self.compute_jacobian(kinematics)
+        target_out[:] = self.velocity_target(error, kinematics)
+        return error
 
 
 class InequalityTask(Task):

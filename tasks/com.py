@@ -37,20 +37,34 @@ class CoMTask(EqualityTask):
 
     def set_target(self, com_m: np.ndarray, velocity_m_s: np.ndarray | None = None) -> None:
         """Set the target CoM (dim,) [m] and its velocity (dim,) [m/s] as feed-forward."""
-        self.target_m = as_finite_array(com_m, f"{self.name}.target", (self.dim,))
-        self.target_velocity_m_s = (
+        target = as_finite_array(com_m, f"{self.name}.target", (self.dim,))
+        velocity = (
             np.zeros(self.dim)
             if velocity_m_s is None
             else as_finite_array(velocity_m_s, f"{self.name}.velocity", (self.dim,))
         )
+        self.target_m, self.target_velocity_m_s = target, velocity  # both valid: no half update
 
     def compute_error(self, kinematics: Kinematics) -> np.ndarray:
         if self.target_m is None:
             raise TaskError(f"task {self.name!r} has no target; call set_target() first")
-        return kinematics.com[self.rows] - self.target_m
+        com = kinematics.com
+        return (com if self.dim == 3 else com[:2]) - self.target_m
 
     def compute_jacobian(self, kinematics: Kinematics) -> np.ndarray:
         return kinematics.com_jacobian[self.rows]
 
     def compute_feedforward(self, kinematics: Kinematics) -> np.ndarray:
         return self.target_velocity_m_s
+
+    def fill(
+        self, kinematics: Kinematics, jacobian_out: np.ndarray, target_out: np.ndarray
+    ) -> np.ndarray:
+        """Fused error, Jacobian and row target (see :meth:`EqualityTask.fill`)."""
+        error = self.compute_error(kinematics)
+        if self.dim == 3:
+            jacobian_out[:] = kinematics.com_jacobian
+        else:
+            jacobian_out[:] = kinematics.com_jacobian[:2]
+        np.subtract(self.target_velocity_m_s, self.gain(error) * error, out=target_out)
+        return error

@@ -15,7 +15,7 @@ import pinocchio as pin
 from sot.validation import as_finite_array
 from tasks.base import EqualityTask
 from tasks.errors import TaskError
-from tasks.kinematics import Kinematics, resolve_frame
+from tasks.kinematics import LOCAL_WORLD_ALIGNED, Kinematics, resolve_frame
 from tasks.se3 import as_se3, rotation_error_world
 
 AXES: tuple[str, ...] = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -35,6 +35,14 @@ def select_axes(axes: Sequence[str] | str, owner: str) -> np.ndarray:
         )
     indices = sorted({AXES.index(a) for a in names})
     return np.asarray(indices, dtype=int)
+
+
+def _product_into(left: np.ndarray, right: np.ndarray, out: np.ndarray) -> None:
+    """``out[:] = left @ right``; by ``np.dot`` (less call overhead) when ``out`` allows it."""
+    if out.flags.c_contiguous and out.dtype == np.float64:
+        np.dot(left, right, out=out)
+    else:
+        np.matmul(left, right, out=out)
 
 
 class FrameTask(EqualityTask):
@@ -60,6 +68,11 @@ class FrameTask(EqualityTask):
         self.frame = frame
         self.rows = select_axes(axes, name)
         self._all_rows = self.rows.size == 6  # skip the row selection on full 6D tasks
+        # which block a fused fill() needs: translation only, rotation only, or both
+        self._translation_only = bool(np.all(self.rows < 3))
+        self._rotation_only = bool(np.all(self.rows >= 3))
+        self._block_rows = self.rows if self._translation_only else self.rows - 3
+        self._whole_block = self.rows.size == 3 and (self._translation_only or self._rotation_only)
         self.frame_id = -1
         self.transform_target_to_world: pin.SE3 | None = None
         self.target_velocity = np.zeros(6)
@@ -90,19 +103,19 @@ class FrameTask(EqualityTask):
             velocity: Reference (linear [m/s], angular [rad/s]) velocity in the world (6,), used
                 as feed-forward; None for a fixed target.
         """
-        self.transform_target_to_world = as_se3(
-            transform_target_to_world, f"{self.name}.transform_target_to_world"
-        )
-        self._target_version += 1
-        target = self.transform_target_to_world
-        self._target_rotation = target.rotation.copy()
-        self._target_translation = target.translation.copy()
-        self.target_velocity = (
+        target = as_se3(transform_target_to_world, f"{self.name}.transform_target_to_world")
+        rate = (
             np.zeros(6)
             if velocity is None
             else as_finite_array(velocity, f"{self.name}.velocity", (6,))
         )
-        self._moving = bool(np.any(self.target_velocity))
+        # both validated: update together (a rejected target leaves the previous one in place)
+        self.transform_target_to_world = target
+        self._target_version += 1
+        self._target_rotation = target.rotation.copy()
+        self._target_translation = target.translation.copy()
+        self.target_velocity = rate
+        self._moving = bool(np.any(rate))
 
     def _target(self, kinematics: Kinematics) -> pin.SE3:
         if self.transform_target_to_world is None:
@@ -135,6 +148,65 @@ class FrameTask(EqualityTask):
         jacobian = kinematics.frame_jacobian(self.frame_id)
         jacobian[3:] = rate_map @ jacobian[3:]
         return jacobian if self._all_rows else jacobian[self.rows]
+
+    def fill(
+        self, kinematics: Kinematics, jacobian_out: np.ndarray, target_out: np.ndarray
+    ) -> np.ndarray:
+        """Fused error, Jacobian and row target (see :meth:`EqualityTask.fill`).
+
+        Translation-only tasks skip the rotation error and its rate maps, rotation-only tasks
+        the translation; the rows are written straight into the stack's buffers.
+        """
+        if self.transform_target_to_world is None:
+            self._target(kinematics)  # raises if unset; ContactTask captures its pose here
+        data = kinematics.data
+        placement = data.oMf[self.frame_id]
+        jacobian = pin.getFrameJacobian(kinematics.model, data, self.frame_id, LOCAL_WORLD_ALIGNED)
+        moving = self._moving
+        if self._translation_only:
+            error = placement.translation - self._target_translation
+            if self._whole_block:
+                jacobian_out[:] = jacobian[:3]
+                rate = self.target_velocity[:3] if moving else None
+            else:
+                error = error[self._block_rows]
+                jacobian_out[:] = jacobian[self._block_rows]
+                rate = self.target_velocity[self._block_rows] if moving else None
+        else:
+            rotation_error, rate_map, target_rate_map = rotation_error_world(
+                placement.rotation, self._target_rotation
+            )
+            rate = None
+            if self._rotation_only:
+                error = rotation_error
+                if self._whole_block:
+                    _product_into(rate_map, jacobian[3:], jacobian_out)
+                else:
+                    error = error[self._block_rows]
+                    jacobian_out[:] = (rate_map @ jacobian[3:])[self._block_rows]
+                if moving:
+                    rate = (target_rate_map @ self.target_velocity[3:])[self._block_rows]
+            else:
+                error = np.concatenate(
+                    (placement.translation - self._target_translation, rotation_error)
+                )
+                if moving:
+                    rate = np.concatenate(
+                        (self.target_velocity[:3], target_rate_map @ self.target_velocity[3:])
+                    )
+                if self._all_rows:  # straight into the stack's rows
+                    jacobian_out[:3] = jacobian[:3]
+                    _product_into(rate_map, jacobian[3:], jacobian_out[3:])
+                else:
+                    jacobian[3:] = rate_map @ jacobian[3:]
+                    error, jacobian_out[:] = error[self.rows], jacobian[self.rows]
+                    rate = None if rate is None else rate[self.rows]
+        gain = self.gain(error)
+        if rate is None:
+            np.multiply(error, -gain, out=target_out)
+        else:
+            np.subtract(rate, gain * error, out=target_out)
+        return error
 
     def compute_feedforward(self, kinematics: Kinematics) -> np.ndarray:
         """Minus the error rate the moving target induces (m,): (v*, Jlog3(M) ω*)."""

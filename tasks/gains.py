@@ -23,7 +23,10 @@ class ConstantGain:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.value) and self.value >= 0):
-            raise TaskError(f"gain must be finite and >= 0 [1/s], got {self.value}")
+            raise TaskError(
+                f"gain must be finite and >= 0 [1/s], got {self.value}; pass a convergence rate "
+                "such as 10 (or an AdaptiveGain)"
+            )
 
     def __call__(self, error: np.ndarray) -> float:
         """Gain for the current error (independent of it)."""
@@ -48,7 +51,10 @@ class AdaptiveGain:
         for name in ("at_zero", "at_infinity", "slope"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise TaskError(f"AdaptiveGain.{name} must be finite and >= 0, got {value}")
+                raise TaskError(
+                    f"AdaptiveGain.{name} must be finite and >= 0, got {value}; gains are rates "
+                    "[1/s] and the slope is in [1/error unit]"
+                )
 
     def __call__(self, error: np.ndarray) -> float:
         """Gain for the current error."""

@@ -53,6 +53,7 @@ class Kinematics:
         self._com_valid = False
         self._com = np.zeros(3)
         self._com_jacobian = np.zeros((3, model.nv))
+        self._q_shape = (model.nq,)
 
     def update(self, q: np.ndarray) -> None:
         """Compute placements and joint Jacobians at configuration ``q`` (nq,).
@@ -61,7 +62,7 @@ class Kinematics:
             ShapeError: If ``q`` is not (nq,).
             NonFiniteError: If ``q`` holds NaN or inf.
         """
-        self.q = as_finite_array(q, "q", (self.model.nq,))
+        self.q = as_finite_array(q, "q", self._q_shape)
         pin.computeJointJacobians(self.model, self.data, self.q)
         pin.updateFramePlacements(self.model, self.data)
         self.stamp += 1
@@ -76,7 +77,8 @@ class Kinematics:
         return pin.getFrameJacobian(self.model, self.data, frame_id, reference)
 
     def _compute_com(self) -> None:
-        self._com_jacobian = pin.jacobianCenterOfMass(self.model, self.data, self.q, False)
+        # from the joint Jacobians and placements update() computed (no second kinematics pass)
+        self._com_jacobian = pin.jacobianCenterOfMass(self.model, self.data, False)
         self._com = self.data.com[0].copy()
         self._com_valid = True
 

@@ -20,6 +20,16 @@ from tasks.errors import TaskError
 from tasks.kinematics import Kinematics
 from tasks.posture import floating_base_dofs
 
+_NO_JOINTS = np.zeros(0, dtype=int)
+_NO_JOINTS.setflags(write=False)
+
+
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """``indices`` as a slice when they are consecutive (cheaper to index with), else as is."""
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
+
 
 class Limit(ABC):
     """A source of hard variable bounds on the generalized velocity v (nv,)."""
@@ -45,7 +55,10 @@ class JointPositionLimit(Limit):
 
     def __init__(self, safety: float = 0.5) -> None:
         if not 0 < safety <= 1:
-            raise TaskError(f"JointPositionLimit.safety must be in (0, 1], got {safety}")
+            raise TaskError(
+                f"JointPositionLimit.safety must be in (0, 1], got {safety}; it is the fraction "
+                "of the distance to a limit one tick may cover (default 0.5)"
+            )
         self.safety = safety
         self.outside: np.ndarray = np.zeros(0, dtype=int)
 
@@ -65,19 +78,33 @@ class JointPositionLimit(Limit):
         finite = np.isfinite(self._lower_q) & np.isfinite(self._upper_q)
         self._v, self._q = self._v[finite], self._q[finite]
         self._lower_q, self._upper_q = self._lower_q[finite], self._upper_q[finite]
+        self._free_lower = np.full(model.nv, -np.inf)
+        self._free_upper = np.full(model.nv, np.inf)
+        # contiguous joints (every revolute joint of a humanoid): slices instead of fancy indexing
+        self._v_index = _as_slice(self._v)
+        self._q_index = _as_slice(self._q)
 
     def velocity_bounds(self, kinematics: Kinematics, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        nv = self._model.nv
-        lower, upper = np.full(nv, -np.inf), np.full(nv, np.inf)
-        q = kinematics.q[self._q]
+        lower, upper = self._free_lower.copy(), self._free_upper.copy()
+        if not self._v.size:
+            self.outside = _NO_JOINTS
+            return lower, upper
+        q = kinematics.q[self._q_index]
         scale = self.safety / dt
-        lower[self._v] = scale * (self._lower_q - q)
-        upper[self._v] = scale * (self._upper_q - q)
-        below, above = q < self._lower_q, q > self._upper_q
-        self.outside = self._v[below | above]
-        # Outside a limit: allow only motion back towards the admissible interval.
-        upper[self._v[below]] = np.maximum(upper[self._v[below]], 0.0)
-        lower[self._v[above]] = np.minimum(lower[self._v[above]], 0.0)
+        low = np.subtract(self._lower_q, q)
+        low *= scale
+        high = np.subtract(self._upper_q, q)
+        high *= scale
+        if low.max() > 0.0 or high.min() < 0.0:
+            # Outside a limit: allow only motion back towards the admissible interval.
+            below, above = q < self._lower_q, q > self._upper_q
+            self.outside = self._v[below | above]
+            high[below] = np.maximum(high[below], 0.0)
+            low[above] = np.minimum(low[above], 0.0)
+        else:
+            self.outside = _NO_JOINTS
+        lower[self._v_index] = low
+        upper[self._v_index] = high
         return lower, upper
 
 
@@ -92,7 +119,10 @@ class VelocityLimit(Limit):
 
     def __init__(self, scale: float = 1.0) -> None:
         if not 0 < scale <= 1:
-            raise TaskError(f"VelocityLimit.scale must be in (0, 1], got {scale}")
+            raise TaskError(
+                f"VelocityLimit.scale must be in (0, 1], got {scale}; it scales the model's "
+                "velocity limits down (default 1)"
+            )
         self.scale = scale
 
     def bind(self, model: pin.Model) -> None:
@@ -101,9 +131,12 @@ class VelocityLimit(Limit):
         limits[:offset] = np.inf
         limits[~np.isfinite(limits) | (limits <= 0)] = np.inf
         self._limits = self.scale * limits
+        self._negative = -self._limits
+        self._limits.setflags(write=False)
+        self._negative.setflags(write=False)
 
     def velocity_bounds(self, kinematics: Kinematics, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        return -self._limits, self._limits
+        return self._negative, self._limits
 
 
 class CoMSupportPolygonTask(InequalityTask):
@@ -132,16 +165,24 @@ class CoMSupportPolygonTask(InequalityTask):
         """Set the support polygon from its vertices (K, 2) [m], counter-clockwise, convex."""
         vertices = as_finite_array(vertices_m, f"{self.name}.vertices", (None, 2))
         if vertices.shape[0] < 3:
-            raise TaskError(f"task {self.name!r}: a polygon needs >= 3 vertices")
+            raise TaskError(
+                f"task {self.name!r}: a polygon needs >= 3 vertices, got {vertices.shape[0]}; "
+                "pass the support polygon's corners (K, 2) [m]"
+            )
         edges = np.roll(vertices, -1, axis=0) - vertices
         normals = np.column_stack([edges[:, 1], -edges[:, 0]])  # outward for CCW
         lengths = np.linalg.norm(normals, axis=1)
         if np.any(lengths < 1e-12):
-            raise TaskError(f"task {self.name!r}: polygon has repeated vertices")
+            raise TaskError(
+                f"task {self.name!r}: polygon has repeated vertices; remove the duplicates"
+            )
         normals /= lengths[:, None]
         offsets = np.einsum("ij,ij->i", normals, vertices)
         if np.any(normals @ vertices.mean(axis=0) > offsets + 1e-12):
-            raise TaskError(f"task {self.name!r}: polygon vertices must be counter-clockwise")
+            raise TaskError(
+                f"task {self.name!r}: polygon vertices must be counter-clockwise (and convex); "
+                "reverse their order"
+            )
         self._normals, self._offsets = normals, offsets
 
     def compute_error(self, kinematics: Kinematics) -> np.ndarray:

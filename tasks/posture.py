@@ -22,7 +22,7 @@ def floating_base_dofs(model: pin.Model) -> int:
     return 0
 
 
-def joint_velocity_indices(model: pin.Model, joints: Sequence[str]) -> np.ndarray:
+def joint_velocity_indices(model: pin.Model, joints: Sequence[str], owner: str = "") -> np.ndarray:
     """Velocity indices of named joints.
 
     Raises:
@@ -34,10 +34,17 @@ def joint_velocity_indices(model: pin.Model, joints: Sequence[str]) -> np.ndarra
         if joint not in names:
             close = difflib.get_close_matches(joint, names, n=3)
             hint = f" Did you mean {', '.join(close)}?" if close else ""
-            raise TaskError(f"unknown joint {joint!r}.{hint} Valid joints: {', '.join(names[1:])}")
+            where = f"task {owner!r}: " if owner else ""
+            raise TaskError(
+                f"{where}unknown joint {joint!r} in model {model.name!r}.{hint} Valid joints: "
+                f"{', '.join(names[1:])}"
+            )
         joint_model = model.joints[names.index(joint)]
         indices.extend(range(joint_model.idx_v, joint_model.idx_v + joint_model.nv))
     return np.asarray(indices, dtype=int)
+
+
+_BASE_FEEDFORWARD = EqualityTask.compute_feedforward
 
 
 class PostureTask(EqualityTask):
@@ -65,6 +72,7 @@ class PostureTask(EqualityTask):
         self.target_q: np.ndarray | None = None
         self._indices = np.zeros(0, dtype=int)
         self._jacobian = np.zeros((0, 0))
+        self._select: slice | np.ndarray = self._indices
 
     @property
     def dim(self) -> int:
@@ -75,8 +83,17 @@ class PostureTask(EqualityTask):
         if self.joints is None:
             self._indices = np.arange(floating_base_dofs(model), model.nv)
         else:
-            self._indices = joint_velocity_indices(model, self.joints)
+            self._indices = joint_velocity_indices(model, self.joints, self.name)
         self._jacobian = np.eye(model.nv)[self._indices]
+        self._jacobian.setflags(write=False)
+        consecutive = self._indices.size and np.array_equal(
+            self._indices, np.arange(self._indices[0], self._indices[0] + self._indices.size)
+        )
+        self._select = (
+            slice(int(self._indices[0]), int(self._indices[0]) + self._indices.size)
+            if consecutive
+            else self._indices
+        )
 
     def set_target(self, q_target: np.ndarray) -> None:
         """Set the reference configuration (nq,)."""
@@ -85,7 +102,21 @@ class PostureTask(EqualityTask):
     def compute_error(self, kinematics: Kinematics) -> np.ndarray:
         if self.target_q is None:
             raise TaskError(f"task {self.name!r} has no target; call set_target() first")
-        return pin.difference(self.model, self.target_q, kinematics.q)[self._indices]
+        return pin.difference(self.model, self.target_q, kinematics.q)[self._select]
 
     def compute_jacobian(self, kinematics: Kinematics) -> np.ndarray:
         return self._jacobian
+
+    def fill(
+        self, kinematics: Kinematics, jacobian_out: np.ndarray, target_out: np.ndarray
+    ) -> np.ndarray:
+        """Fused error, Jacobian and row target (see :meth:`EqualityTask.fill`)."""
+        error = self.compute_error(kinematics)
+        jacobian_out[:] = self._jacobian
+        if self._feedforward is None and type(self).compute_feedforward is _BASE_FEEDFORWARD:
+            np.multiply(error, -self.gain(error), out=target_out)  # no rate: skip the zeros
+        else:
+            np.subtract(
+                self.compute_feedforward(kinematics), self.gain(error) * error, out=target_out
+            )
+        return error

@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 
 from sot.validation import as_finite_array
+from tasks.errors import TaskError
 
 
 def as_se3(value: pin.SE3 | np.ndarray, name: str) -> pin.SE3:
@@ -15,7 +16,11 @@ def as_se3(value: pin.SE3 | np.ndarray, name: str) -> pin.SE3:
     matrix = as_finite_array(value, name, (4, 4))
     rotation = matrix[:3, :3]
     if not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6) or np.linalg.det(rotation) < 0:
-        raise ValueError(f"{name}: the upper-left 3x3 block is not a rotation matrix")
+        raise TaskError(
+            f"{name}: the upper-left 3x3 block is not a rotation matrix (it must be orthonormal "
+            f"to 1e-6 with det = +1, got det = {np.linalg.det(rotation):.6g}); pass an "
+            "orthonormal rotation, e.g. from pin.SE3 or pin.Quaternion(...).matrix()"
+        )
     return pin.SE3(rotation, matrix[:3, 3])
 
 
@@ -35,9 +40,9 @@ def rotation_error_world(
     Returns:
         (e (3,), map of ω (3, 3) = Jlog3(M) Mᵀ, map of ω* (3, 3) = Jlog3(M)).
     """
-    residual = rotation @ target.T
+    residual = rotation.dot(target.T)  # ndarray.dot: half the overhead of @ on 3 × 3
     jlog = pin.Jlog3(residual)
-    return pin.log3(residual), jlog @ residual.T, jlog
+    return pin.log3(residual), jlog.dot(residual.T), jlog
 
 
 def skew(vector: np.ndarray) -> np.ndarray:

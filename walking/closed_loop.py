@@ -10,7 +10,10 @@ Per control tick (200 Hz by default), in this order:
 5. the error estimator (10 Hz) turns the newest usable estimate into world_M_odom_est =
    x̂(tc) · x_odom(tc)⁻¹ with the controller's pose at the CAPTURE time tc (latency
    compensation); a camera estimate is first moved to the left ankle with the controller's own
-   chain camera→left ankle at tc;
+   chain camera→left ankle at tc; every estimate is gated by its status and covariance, then
+   (in both modes) by its Mahalanobis distance to the belief (walking.error_estimator.
+   OutlierGate: outliers rejected, the gate widening with the time and the landings since the
+   last accepted estimate, re-anchoring on a persistent consistent offset);
 6. at a double support, when no correction is running (t >= t2 of the previous one), the
    correction layer rewrites the future references (walking.correction).
 
@@ -46,7 +49,13 @@ from walking.correction import (
 )
 from walking.drift import DriftModel
 from walking.drift_observer import DriftObserver
-from walking.error_estimator import ErrorEstimator, PoseHistory, StaleEstimateError
+from walking.error_estimator import (
+    ErrorEstimator,
+    OutlierGate,
+    OutlierGateParameters,
+    PoseHistory,
+    StaleEstimateError,
+)
 from walking.errors import ParameterError
 from walking.executors import ReferenceExecutor, StackExecutor
 from walking.preview_control import PreviewGains, compute_preview_gains
@@ -63,6 +72,7 @@ __all__ = [
     "ClosedLoopSimulation",
     "CorrectionRecord",
     "ErrorEstimator",
+    "OutlierGateParameters",
     "PoseHistory",
     "StaleEstimateError",
     "fixed_cap_policy",
@@ -90,6 +100,9 @@ class ClosedLoopParameters:
             default: VO drifts where the map is not seen (the paper's textureless last metre).
         max_position_sigma_m: Estimates with a larger position standard deviation are gated
             out [m].
+        outlier_gate: Mahalanobis gate of every estimate against the belief, in both modes
+            (chi-square threshold, belief and process noise [m, rad, per landing, per √s],
+            re-anchor count; walking.error_estimator.OutlierGate).
     """
 
     configuration_rate_hz: float = 75.0
@@ -99,6 +112,7 @@ class ClosedLoopParameters:
     correction: CorrectionParameters = field(default_factory=CorrectionParameters)
     use_vo_estimates: bool = False
     max_position_sigma_m: float = 0.05
+    outlier_gate: OutlierGateParameters = field(default_factory=OutlierGateParameters)
 
     def __post_init__(self) -> None:
         for name in ("configuration_rate_hz", "estimator_rate_hz", "history_s"):
@@ -149,6 +163,10 @@ class ClosedLoopResult:
             ("drift_aware"),
             their ticks appended to the logs (time_s then runs past the pattern's end).
         settle_reason: Why the settle stopped ("" when it did not run).
+        rejected_estimates: Estimates rejected by their status or covariance [-].
+        gated_outliers: Estimates rejected by the Mahalanobis outlier gate [-] (some may be
+            accepted later by a re-anchor).
+        reanchors: Times the gate declared its belief wrong and re-anchored [-].
     """
 
     time_s: np.ndarray
@@ -162,6 +180,17 @@ class ClosedLoopResult:
     failed_ticks: int = 0
     settle_steps: list[SettleStep] = field(default_factory=list)
     settle_reason: str = ""
+    rejected_estimates: int = 0
+    gated_outliers: int = 0
+    reanchors: int = 0
+
+    @property
+    def final_references(self) -> WorkingReferences:
+        """The references walked last: the last settle step's, else the walk's own."""
+        for step in reversed(self.settle_steps):
+            if step.references is not None:
+                return step.references
+        return self.references
 
     @property
     def left_ankle_error_m(self) -> np.ndarray:
@@ -267,6 +296,13 @@ class ClosedLoopSimulation:
         robot = self.executor.robot
         nq = robot.model.nq if robot is not None else 0
         history = PoseHistory(max(2, round(params.history_s / dt)), dt, nq)
+        observer = DriftObserver(correction.bias_window_landings)
+        drift_aware = params.correct and correction.mode == "drift_aware"
+        # the gate's belief predicts the drift of the landings with the observer's bias in
+        # "drift_aware" mode; in "paper" mode nothing predicts it (its process noise covers it)
+        gate = OutlierGate(
+            params.outlier_gate, dt, (lambda: observer.bias_xyyaw()[0]) if drift_aware else None
+        )
         loop = _Loop(
             history=history,
             estimator=ErrorEstimator(
@@ -277,11 +313,12 @@ class ClosedLoopSimulation:
                     | ({EstimateStatus.VO} if params.use_vo_estimates else set())
                 ),
                 max_position_sigma_m=params.max_position_sigma_m,
+                gate=gate,
             ),
-            observer=DriftObserver(correction.bias_window_landings),
+            observer=observer,
             bus=SensorBus(self.plugins, params.configuration_rate_hz),
             estimator_timer=RateTimer(params.estimator_rate_hz, "error estimator"),
-            drift_aware=params.correct and correction.mode == "drift_aware",
+            drift_aware=drift_aware,
         )
         if correction.com_mode == "lipm":
             loop.gains = compute_preview_gains(self.trajectory.parameters)
@@ -305,6 +342,9 @@ class ClosedLoopSimulation:
             failed_ticks=getattr(self.executor, "failed_ticks", 0),
             settle_steps=settle_steps,
             settle_reason=settle_reason,
+            rejected_estimates=loop.estimator.rejected,
+            gated_outliers=gate.gated,
+            reanchors=gate.reanchors,
         )
 
     def _settle(self, loop: _Loop) -> tuple[list[SettleStep], str]:
@@ -323,6 +363,10 @@ class ClosedLoopSimulation:
             estimate = loop.observer.current(loop.tick - 1)
             if estimate is None:
                 return steps, "no estimate"
+            if loop.observer.measurements_since_last_landing(loop.tick - 1) == 0:
+                # a step planned on the predicted drift alone adds two fresh random slips
+                # that nothing will measure: stand instead
+                return steps, "no estimate since the last landing"
             bias, _ = loop.observer.bias_xyyaw()
             step = plan_settle_step(last, estimate, plan_feet, bias, correction, gains)
             if step.references is None:
@@ -358,6 +402,8 @@ class ClosedLoopSimulation:
                 )
                 self._world_M_odom = self.drift.land(self._world_M_odom, foot, self.rng)
                 loop.observer.add_landing(tick, foot)
+                if loop.estimator.gate is not None:
+                    loop.estimator.gate.add_landing(tick, foot)
             odom_left = se2_from_se3(state.left_ankle)
             errors[k] = xyyaw_from_se2(se2_inverse(plan_left[k]) @ self._world_M_odom @ odom_left)
             world[k] = self._world_M_odom
@@ -366,11 +412,12 @@ class ClosedLoopSimulation:
             loop.history.push(tick, odom_left, state.q)
             message = None if state.q is None else ConfigurationMessage(time_s, state.q.copy())
             delivered = loop.bus.step(time_s, message)
-            loop.estimator.receive(delivered)
             if loop.drift_aware:
                 loop.observe(delivered, dt)
-            elif loop.estimator_timer.due(time_s):
-                loop.estimator.update()
+            else:
+                loop.estimator.receive(delivered)
+                if loop.estimator_timer.due(time_s):
+                    loop.estimator.update()
             if not correct or k < next_allowed:
                 continue
             windows = (
@@ -458,10 +505,7 @@ class _Loop:
     q: list[np.ndarray] = field(default_factory=list)
 
     def observe(self, delivered: list, dt_s: float) -> None:
-        """Feed every usable delivered estimate to the drift observer."""
-        for estimate in delivered:
-            transform = self.estimator.measure(estimate)
-            if transform is None:
-                continue
+        """Feed every delivered estimate passing the gates to the drift observer."""
+        for estimate, transform in self.estimator.accept(delivered):
             self.observer.add_measurement(round(estimate.capture_time_s / dt_s), transform)
             self.last_capture_s = max(self.last_capture_s, estimate.capture_time_s)

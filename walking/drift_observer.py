@@ -15,6 +15,11 @@ constant between two landings and slips by ``odom_M_foot · D · odom_M_foot⁻�
 * gives the current world_M_odom: the newest segment average fused (per axis, inverse-variance)
   with the previous average plus the predicted bias when the newest segment has few samples,
   or the last average plus the predicted bias of the landings not yet observed.
+
+The measurements it receives in the closed loop have passed every gate of the error estimator
+(status, covariance, and the Mahalanobis outlier gate of walking.error_estimator.OutlierGate,
+whose belief predicts the landings with this observer's bias): one 0.5 m outlier would move a
+segment average by 0.5 m / count, and the measured drift and the bias with it.
 """
 
 from __future__ import annotations
@@ -157,6 +162,11 @@ class DriftObserver:
         for foot in np.asarray(feet_odom, dtype=float).reshape(-1, 3, 3):
             result = result @ foot @ slip @ se2_inverse(foot)
         return result
+
+    def measurements_since_last_landing(self, tick: int) -> int:
+        """Measurements captured after the last landing before control tick ``tick`` [-]."""
+        segment = self._segments.get(bisect.bisect_right(self._landing_ticks, tick))
+        return 0 if segment is None else segment.count
 
     def current(self, tick: int) -> np.ndarray | None:
         """Best estimate of world_M_odom (3, 3) at control tick ``tick``, or None if unseen."""

@@ -43,7 +43,11 @@ class Footstep:
             raise ParameterError(f"Footstep.side={self.side!r} is invalid; valid: {SIDES}")
         for name in ("x", "y", "yaw"):
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
+            if (
+                not isinstance(value, (int, float))
+                or isinstance(value, bool)
+                or not math.isfinite(value)
+            ):
                 raise ParameterError(f"Footstep.{name}={value!r} must be a finite number")
 
     @property
@@ -106,8 +110,31 @@ class FootstepPlan:
         poses_xyyaw: np.ndarray,
         **metadata: object,
     ) -> FootstepPlan:
-        """Build a plan from (F,) sides and (F, 3) poses; metadata as in the attributes."""
-        poses = np.asarray(poses_xyyaw, dtype=float)
+        """Build a plan from (F,) sides and (F, 3) poses; metadata as in the attributes.
+
+        Raises:
+            ParameterError: If the poses are not numbers of shape (F, 3), or the sides and
+                poses differ in length.
+        """
+        try:
+            poses = np.asarray(poses_xyyaw, dtype=float)
+        except (TypeError, ValueError) as error:
+            raise ParameterError(
+                f"FootstepPlan.from_poses: poses_xyyaw must be numbers of shape (F, 3) "
+                f"(x [m], y [m], yaw [rad]): {error}"
+            ) from error
+        sides = list(sides)
+        if poses.ndim != 2 or poses.shape[1] != 3 or poses.shape[0] != len(sides):
+            raise ParameterError(
+                f"FootstepPlan.from_poses: poses_xyyaw has shape {poses.shape} but {len(sides)} "
+                f"side(s) were given; pass (F, 3) poses (x [m], y [m], yaw [rad]) with one side "
+                "per pose"
+            )
+        if poses.shape[0] < 3:
+            raise ParameterError(
+                f"FootstepPlan.from_poses: {poses.shape[0]} footstep(s); a walk needs the two "
+                "initial feet and at least one step"
+            )
         footsteps = tuple(
             Footstep(side, float(p[0]), float(p[1]), float(p[2]))  # type: ignore[arg-type]
             for side, p in zip(sides, poses, strict=True)

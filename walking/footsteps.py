@@ -50,6 +50,9 @@ __all__ = [
 
 _SWING_CHECK_SAMPLES = np.linspace(0.0, 1.0, 7)[1:-1]
 
+#: Most steps of one plan [-]; a longer walk is planned as a sequence of intermediate goals.
+MAX_STEPS = 20_000
+
 
 def body_radius_m(params: WalkingParameters) -> float:
     """Radius of the planner's body disk around the feet centre [m].
@@ -62,10 +65,27 @@ def body_radius_m(params: WalkingParameters) -> float:
 
 
 def _as_pose(value: object, name: str) -> np.ndarray:
-    pose = np.asarray(value, dtype=float).reshape(-1)
+    try:
+        pose = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        pose = np.zeros(0)
     if pose.shape != (3,) or not np.all(np.isfinite(pose)):
         raise ParameterError(f"{name}={value!r} must be 3 finite numbers (x [m], y [m], yaw [rad])")
     return pose
+
+
+def check_parameters(params: object, where: str) -> WalkingParameters:
+    """``params`` itself if it is a :class:`WalkingParameters`.
+
+    Raises:
+        ParameterError: Naming ``where`` and the type received.
+    """
+    if not isinstance(params, WalkingParameters):
+        raise ParameterError(
+            f"{where}: params must be a walking.parameters.WalkingParameters, got "
+            f"{type(params).__name__}; pass WalkingParameters() for the HRP-2 defaults"
+        )
+    return params
 
 
 def _swing_samples(sides: Sequence[str], poses: np.ndarray) -> tuple[list[str], np.ndarray]:
@@ -166,12 +186,18 @@ def plan_footsteps(
         The plan, initial feet first.
 
     Raises:
-        ParameterError: Malformed poses or obstacles.
+        ParameterError: Malformed poses, obstacles or parameters.
         PlanningError: Zero-length walk, start or goal in (or too close to) an obstacle, goal
             unreachable, or no feasible placement.
     """
+    params = check_parameters(params, "plan_footsteps")
     start = _as_pose(start_xyyaw, "start_xyyaw")
     goal = _as_pose(goal_xyyaw, "goal_xyyaw")
+    if obstacles is None or isinstance(obstacles, (str, bytes)):
+        raise ParameterError(
+            f"plan_footsteps: obstacles={obstacles!r} must be a sequence of (K, 2) polygons [m]; "
+            "pass [] for an empty floor"
+        )
     polygons = [check_convex_polygon(o, f"obstacles[{j}]") for j, o in enumerate(obstacles)]
     if np.linalg.norm(goal[:2] - start[:2]) < 1e-6 and abs(wrap_angle(goal[2] - start[2])) < 1e-6:
         raise PlanningError(
@@ -184,6 +210,14 @@ def plan_footsteps(
         check_pose_free(start, "start_xyyaw", polygons, inflated, params, radius)
         check_pose_free(goal, "goal_xyyaw", polygons, inflated, params, radius)
     path = shortest_path(start[:2], goal[:2], inflated)
+    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1)))
+    if length / params.max_forward_step_m > MAX_STEPS:
+        raise PlanningError(
+            f"goal_xyyaw {goal.tolist()} is {length:.1f} m away along the path: about "
+            f"{length / params.max_forward_step_m:.0f} steps of max_forward_step_m="
+            f"{params.max_forward_step_m} m, more than the planner's limit of {MAX_STEPS}; "
+            "plan to intermediate goals"
+        )
     sides, poses = place_footsteps(start, goal, path, params)
 
     violations = step_limit_violations(FootstepPlan.from_poses(sides, poses), params)
@@ -204,6 +238,6 @@ def plan_footsteps(
         start_xyyaw=tuple(float(v) for v in start),
         goal_xyyaw=tuple(float(v) for v in goal),
         path_xy_m=path,
-        path_length_m=float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
+        path_length_m=length,
         method="visibility-graph path of the body disk + footstep placement along it",
     )

@@ -54,7 +54,9 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
     Returns:
         (H, 2) hull vertices, counter-clockwise, no repeated vertex (collinear points dropped).
     """
-    pts = np.unique(np.asarray(points, dtype=float), axis=0)
+    # snapped to 1e-12 m: coordinates equal up to rounding noise (a 1e-16 rad rotation) would
+    # otherwise break the lexicographic order the monotone chain relies on
+    pts = np.unique(np.round(np.asarray(points, dtype=float), 12), axis=0)
     if pts.shape[0] <= 2:
         return pts
 

@@ -96,7 +96,11 @@ class WalkingParameters:
             if item.name in ("sole_vertices_m", "zmp_offset_m"):
                 continue
             value = getattr(self, item.name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
+            if (
+                not isinstance(value, (int, float))
+                or isinstance(value, bool)
+                or not math.isfinite(value)
+            ):
                 raise ParameterError(
                     f"WalkingParameters.{item.name}={value!r} must be a finite number"
                 )

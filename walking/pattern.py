@@ -102,8 +102,18 @@ def generate_walk(
         The sampled trajectory.
 
     Raises:
-        ParameterError: If a footstep breaks the step limits of ``params``.
+        ParameterError: If ``plan`` or ``params`` has the wrong type or a footstep breaks the
+            step limits of ``params``.
     """
+    if not isinstance(plan, FootstepPlan):
+        raise ParameterError(
+            f"generate_walk: plan must be a walking.footstep_plan.FootstepPlan, got "
+            f"{type(plan).__name__}; build it with plan_footsteps or FootstepPlan.from_poses"
+        )
+    if not isinstance(params, WalkingParameters):
+        raise ParameterError(
+            f"generate_walk: params must be a WalkingParameters, got {type(params).__name__}"
+        )
     check_step_limits(plan, params)
     timeline = build_timeline(plan, params)
     time_s = timeline.time_s

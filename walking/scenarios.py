@@ -103,10 +103,15 @@ def random_room(
         ParameterError: Room too small or negative obstacle count.
         PlanningError: No free start/goal pair was found after many draws.
     """
-    if min(size_m) < 2.5 or n_obstacles < 0:
+    if (
+        len(size_m) != 2
+        or not all(np.isfinite(v) and v >= 2.5 for v in size_m)
+        or not isinstance(n_obstacles, (int, np.integer))
+        or n_obstacles < 0
+    ):
         raise ParameterError(
-            f"random_room needs size_m >= (2.5, 2.5) [m] and n_obstacles >= 0, got {size_m}, "
-            f"{n_obstacles}"
+            "random_room needs finite size_m >= (2.5, 2.5) [m] and an integer n_obstacles >= 0, "
+            f"got size_m={size_m}, n_obstacles={n_obstacles}"
         )
     params = WalkingParameters() if params is None else params
     rng = np.random.default_rng(seed)

@@ -5,11 +5,13 @@ from __future__ import annotations
 import dataclasses
 import enum
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from sot.fileio import write_atomically
 from walking.errors import ParameterError
 from walking.footstep_plan import FootstepPlan
 from walking.geometry2d import wrap_angle
@@ -175,7 +177,11 @@ class WalkingTrajectory:
     )
 
     def save(self, path: str | Path) -> Path:
-        """Write the trajectory to a compressed ``.npz`` file and return its path."""
+        """Write the trajectory atomically to a compressed ``.npz`` file and return its path.
+
+        The file is written to a temporary file beside ``path`` and renamed, so an earlier file
+        at ``path`` stays intact if the write fails or is interrupted.
+        """
         target = Path(path)
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         plan = self.footsteps
@@ -196,18 +202,35 @@ class WalkingTrajectory:
             "method": plan.method,
         }
         arrays["metadata_json"] = np.array(json.dumps(meta))
-        with target.open("wb") as stream:
-            np.savez_compressed(stream, **arrays)
-        return target
+        return write_atomically(target, lambda stream: np.savez_compressed(stream, **arrays))
 
     @classmethod
     def load(cls, path: str | Path) -> WalkingTrajectory:
         """Read a trajectory written by :meth:`save`.
 
         Raises:
-            ParameterError: If the file lacks an entry written by :meth:`save`.
+            FileNotFoundError: If the file does not exist.
+            ParameterError: If the file is not a readable ``.npz`` archive or lacks an entry
+                written by :meth:`save`.
         """
-        with np.load(Path(path), allow_pickle=False) as data:
+        source = Path(path)
+        if not source.is_file():
+            raise FileNotFoundError(
+                f"trajectory file {str(source)!r} does not exist; write it with "
+                "WalkingTrajectory.save"
+            )
+        try:
+            archive = np.load(source, allow_pickle=False)
+        except (OSError, ValueError, zipfile.BadZipFile) as error:
+            raise ParameterError(
+                f"{str(source)!r} is not a readable trajectory file (.npz): {error}; write it "
+                "again with WalkingTrajectory.save"
+            ) from error
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise ParameterError(
+                f"{str(source)!r} holds a single array, not a saved WalkingTrajectory (.npz)"
+            )
+        with archive as data:
             missing = [n for n in (*cls._ARRAYS, "metadata_json") if n not in data.files]
             if missing:
                 raise ParameterError(f"{path} is not a saved WalkingTrajectory: missing {missing}")

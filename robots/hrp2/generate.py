@@ -15,6 +15,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -105,7 +106,12 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print(f"{args.output} is up to date")
         return 0
-    args.output.write_text(text)
+    temporary = args.output.with_name(f".{args.output.name}.{os.getpid()}.tmp")
+    try:  # atomic: a reader (or an interrupted run) never sees a half-written URDF
+        temporary.write_text(text)
+        os.replace(temporary, args.output)
+    finally:
+        temporary.unlink(missing_ok=True)
     print(f"wrote {args.output}")
     return 0
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sot.errors import InfeasibleBoundsError, NonFiniteError, ShapeError
+from sot.errors import InfeasibleBoundsError, NonFiniteError, ParameterError, ShapeError
 from sot.validation import as_finite_array
 
 
@@ -53,7 +53,7 @@ class Level:
         ShapeError: On inconsistent shapes (the message gives the expected one).
         NonFiniteError: On NaN or misplaced infinities.
         InfeasibleBoundsError: If some ``lower > upper``.
-        ValueError: If a weight is not strictly positive.
+        ParameterError: If a weight is not strictly positive.
     """
 
     A: np.ndarray | None = None
@@ -106,7 +106,7 @@ class Level:
             weights = as_finite_array(self.weights, f"{where}.weights", (m + p,))
             if np.any(weights <= 0.0):
                 bad = np.flatnonzero(weights <= 0.0).tolist()
-                raise ValueError(
+                raise ParameterError(
                     f"{where}.weights must be > 0 (rows {bad} are not); drop a row instead of "
                     "giving it a zero weight"
                 )
@@ -140,11 +140,9 @@ class Level:
         upper``, and unit weights. Anything else must go through the validating constructor.
         """
         level = object.__new__(cls)
-        for attr, value in (("A", A), ("b", b), ("C", C), ("lower", lower), ("upper", upper)):
-            object.__setattr__(level, attr, value)
-        object.__setattr__(level, "weights", None)
-        object.__setattr__(level, "name", name)
-        object.__setattr__(level, "n", A.shape[1])
+        level.__dict__.update(
+            A=A, b=b, C=C, lower=lower, upper=upper, weights=None, name=name, n=A.shape[1]
+        )
         return level
 
     @property

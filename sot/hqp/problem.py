@@ -2,24 +2,26 @@
 
 :func:`build_problem` checks a list of :class:`~sot.hqp.level.Level` against the number of
 variables and the hard bounds, folds the row weights into the rows (``sqrt(w)`` scaling, which
-turns the weighted cost into a plain sum of squares) and drops inequality rows that are unbounded
-on both sides (they can never be violated).
+turns the weighted cost into a plain sum of squares), drops inequality rows that are unbounded
+on both sides (they can never be violated) and scales badly scaled levels to unit largest row
+norm (:func:`normalized`: the optimal set is unchanged, the sub-solvers' conditioning is not).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-from sot.errors import InfeasibleBoundsError, NonFiniteError, ShapeError
+from sot.errors import ArgumentTypeError, InfeasibleBoundsError, NonFiniteError, ShapeError
 from sot.hqp.level import Level
 
 
-@dataclass(frozen=True)
-class WeightedLevel:
-    """One level with weights folded in and trivial inequality rows dropped.
+class WeightedLevel(NamedTuple):
+    """One level with weights folded in and trivial inequality rows dropped (a light tuple:
+    the stack builds several per tick).
 
     Attributes:
         A: (m, n) weighted equality rows ``sqrt(w) * A``.
@@ -60,12 +62,15 @@ class Problem:
         lower: (n,) hard lower bounds (``-inf`` allowed).
         upper: (n,) hard upper bounds (``+inf`` allowed).
         levels: The levels, highest priority first.
+        stacked: Optionally, every level's equality rows ``(A, b)`` stacked in level order
+            (the stack's own buffers), sparing the backends a copy; ``None`` otherwise.
     """
 
     n: int
     lower: np.ndarray
     upper: np.ndarray
     levels: tuple[WeightedLevel, ...]
+    stacked: tuple[np.ndarray, np.ndarray] | None = None
 
     def signature(self) -> tuple[tuple[int, int], ...]:
         """Row counts (m_k, q_k) per level, used to decide whether warm starts apply."""
@@ -94,16 +99,20 @@ def hard_bounds(lower: object, upper: object, n: int) -> tuple[np.ndarray, np.nd
             continue
         array = np.asarray(value, dtype=float)
         if array.shape != (n,):
-            raise ShapeError(f"hard bound {name} has shape {array.shape}, expected ({n},)")
+            raise ShapeError(
+                f"hard bound {name} has shape {array.shape}, expected ({n},); pass one bound per "
+                "variable (or None for unbounded)"
+            )
         if np.any(np.isnan(array)):
             raise NonFiniteError(
-                f"hard bound {name} holds NaN at indices {np.flatnonzero(np.isnan(array)).tolist()}"
+                f"hard bound {name} holds NaN at indices "
+                f"{np.flatnonzero(np.isnan(array)).tolist()}; use {fill} for an unbounded variable"
             )
         wrong = np.isinf(array) & (np.sign(array) != np.sign(fill))
         if np.any(wrong):
             raise NonFiniteError(
                 f"hard bound {name} is {'+' if fill < 0 else '-'}inf at indices "
-                f"{np.flatnonzero(wrong).tolist()}; no x satisfies it"
+                f"{np.flatnonzero(wrong).tolist()}; no x satisfies it, use {fill} for no bound"
             )
         arrays.append(array)
     lo, up = arrays
@@ -122,7 +131,8 @@ def _weighted(level: Level, n: int, index: int) -> WeightedLevel:
     if not level.is_empty and level.n != n:
         raise ShapeError(
             f"level {index} ({level.name!r}) has {level.n} columns, expected {n} "
-            f"(A: ({level.n_eq}, {n}), C: ({level.n_ineq}, {n}))"
+            f"(A: ({level.n_eq}, {n}), C: ({level.n_ineq}, {n})); build every level with {n} "
+            "columns, one per variable"
         )
     m = level.n_eq
     if level.unit_weights:
@@ -169,7 +179,7 @@ def build_problem(levels: Sequence[Level], lower: object, upper: object, n: int)
 
     Raises:
         ShapeError, NonFiniteError, InfeasibleBoundsError: see :func:`hard_bounds`.
-        TypeError: If an element of ``levels`` is not a :class:`Level`.
+        ArgumentTypeError: If an element of ``levels`` is not a :class:`Level`.
     """
     if n < 1:
         raise ShapeError(f"number of variables is {n}, expected at least 1")
@@ -177,6 +187,44 @@ def build_problem(levels: Sequence[Level], lower: object, upper: object, n: int)
     weighted = []
     for k, level in enumerate(levels):
         if not isinstance(level, Level):
-            raise TypeError(f"levels[{k}] is a {type(level).__name__}, expected sot.hqp.Level")
-        weighted.append(_weighted(level, n, k))
+            raise ArgumentTypeError(
+                f"levels[{k}] is a {type(level).__name__}, expected sot.hqp.Level; "
+                "wrap the rows as Level(A=..., b=...)"
+            )
+        weighted.append(normalized(_weighted(level, n, k)))
     return Problem(n=n, lower=lo, upper=up, levels=tuple(weighted))
+
+
+#: Largest row norms of a level left as they are; outside, the level is normalized.
+NORMALIZE_RANGE = (1e-3, 1e3)
+
+
+def normalized(level: WeightedLevel) -> WeightedLevel:
+    """``level`` divided by its largest row norm when that is outside :data:`NORMALIZE_RANGE`.
+
+    A level's optimal set does not change when all its rows (and targets and bounds) are
+    scaled by one constant, but the sub-solvers' conditioning does: rows of 1e8 next to the
+    unit slacks of the level QP, or of 1e-8 under an absolute damping floor, made daqp and
+    quadprog fail and sent the solve to proxqp for seconds (seen on random hierarchies with
+    rows scaled 1e-8…1e8: 12 % of them). Normalized, such a level is of unit size; results are
+    still evaluated on the caller's rows. Well-scaled levels are left alone: the freeze and
+    damping tolerances are in row units, and rescaling them would move their meaning.
+    """
+    entry = max(float(np.abs(M).max(initial=0.0)) for M in (level.A, level.C))
+    low, high = NORMALIZE_RANGE
+    if low <= entry and entry * np.sqrt(level.A.shape[1]) <= high:
+        return level  # cheap bound: entry ≤ largest row norm ≤ entry·√n
+    norms = np.concatenate([np.einsum("ij,ij->i", M, M) for M in (level.A, level.C)])
+    largest = float(np.sqrt(norms.max(initial=0.0)))
+    if largest == 0.0 or NORMALIZE_RANGE[0] <= largest <= NORMALIZE_RANGE[1]:
+        return level  # well scaled: left as given (the tolerances are in the rows' units)
+    factor = 1.0 / largest
+    return WeightedLevel(
+        A=level.A * factor,
+        b=level.b * factor,
+        C=level.C * factor,
+        lower=level.lower * factor,
+        upper=level.upper * factor,
+        kept=level.kept,
+        name=level.name,
+    )

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sot.errors import ParameterError
+
 
 @dataclass(frozen=True)
 class HQPSettings:
@@ -11,6 +13,9 @@ class HQPSettings:
 
     All quantities are dimensionless unless stated: they apply to the *weighted* task rows, in the
     units of the rows themselves (e.g. [m/s] for a velocity task, [rad/s] for a joint velocity).
+    A level whose largest row norm s lies outside ``sot.hqp.problem.NORMALIZE_RANGE`` (1e-3…1e3)
+    is solved divided by s, so for it the solve tolerances are relative to s (no solver reaches
+    1e-9 absolute on rows of 1e8); statuses are still judged on the caller's rows.
 
     Attributes:
         regularization: Relative Tikhonov weight ``rho`` of the min-norm term in the QP cascades:
@@ -42,8 +47,9 @@ class HQPSettings:
     def __post_init__(self) -> None:
         """Check that every tolerance is positive and the regularization small enough."""
         if not 0.0 < self.regularization <= 1e-6:
-            raise ValueError(
-                f"HQPSettings.regularization={self.regularization!r} must lie in (0, 1e-6]"
+            raise ParameterError(
+                f"HQPSettings.regularization={self.regularization!r} must lie in (0, 1e-6]; "
+                "the default 1e-11 is the measured choice"
             )
         for name in (
             "rank_tol",
@@ -55,6 +61,11 @@ class HQPSettings:
         ):
             value = getattr(self, name)
             if not value > 0.0:
-                raise ValueError(f"HQPSettings.{name}={value!r} must be > 0")
+                raise ParameterError(
+                    f"HQPSettings.{name}={value!r} must be > 0; pass a positive tolerance "
+                    "(or keep the default)"
+                )
         if self.qp_max_iter < 1:
-            raise ValueError(f"HQPSettings.qp_max_iter={self.qp_max_iter!r} must be >= 1")
+            raise ParameterError(
+                f"HQPSettings.qp_max_iter={self.qp_max_iter!r} must be >= 1; the default is 2000"
+            )

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import enum
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,6 +65,46 @@ class LevelResult:
     message: str = ""
 
 
+class LazyLevelResults(Sequence):
+    """The per-level results of a solve, evaluated on first access (a read-only sequence).
+
+    A control loop that only reads ``x`` and the status skips the per-level residuals; they
+    are computed once, at the returned ``x``, the first time anything here is read.
+
+    Args:
+        count: Number of levels.
+        evaluate: Returns the tuple of :class:`LevelResult` when called.
+    """
+
+    def __init__(self, count: int, evaluate: Callable[[], tuple[LevelResult, ...]]) -> None:
+        self._count = count
+        self._evaluate: Callable[[], tuple[LevelResult, ...]] | None = evaluate
+        self._results: tuple[LevelResult, ...] = ()
+
+    def _get(self) -> tuple[LevelResult, ...]:
+        if self._evaluate is not None:
+            self._results = self._evaluate()
+            self._evaluate = None
+        return self._results
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __getitem__(self, index):  # type: ignore[override]
+        return self._get()[index]
+
+    def __iter__(self) -> Iterator[LevelResult]:
+        return iter(self._get())
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, LazyLevelResults):
+            other = other._get()
+        return self._get() == other
+
+    def __repr__(self) -> str:
+        return repr(self._get())
+
+
 @dataclass(frozen=True)
 class HQPSolution:
     """A lexicographic solution.
@@ -72,7 +112,8 @@ class HQPSolution:
     Attributes:
         x: (n,) solution, always finite and within the hard bounds.
         status: :class:`SolveStatus`.
-        levels: One :class:`LevelResult` per input level, same order.
+        levels: One :class:`LevelResult` per input level, same order (evaluated lazily, on
+            first access, by the solver).
         backend: Name of the backend that produced ``x`` (``"a->b"`` when a fallback ran).
         iterations: Total iterations reported by the backend(s), or ``None`` if unavailable.
         solve_time_s: Measured wall time of the solve [s], validation included.
@@ -80,7 +121,7 @@ class HQPSolution:
 
     x: np.ndarray
     status: SolveStatus
-    levels: tuple[LevelResult, ...]
+    levels: Sequence[LevelResult]
     backend: str
     iterations: int | None
     solve_time_s: float

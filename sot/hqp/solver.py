@@ -3,10 +3,13 @@
 Backend choice (``backend=`` argument):
 
 * ``"auto"`` (default) = ``"cascade"``: the reduced cascade with daqp as the dense sub-solver
-  (least-squares fast path per level, a QP only where inequalities or bounds bind). Chosen by
-  measurement with ``bench/hqp_backends.py`` (n = 36, 4 levels of 12/3/9/30 rows, bounds active
-  in every problem), medians in one run on this 2-core machine: cascade 420–580 µs, quadprog
-  cascade 840 µs, daqp hierarchical 1110 µs, proxqp cascade 2510 µs.
+  (least-squares fast path per level, a QP only where inequalities or bounds bind), preceded
+  for equality-only hierarchies by the warm-started box active set
+  (:mod:`sot.hqp.backends.box_active_set`). Measured with ``bench/hqp_backends.py`` (n = 36,
+  4 levels of 12/3/9/30 rows, bounds active in every problem, unrelated problems), medians in
+  one run on this loaded 2-core machine: auto 742 µs, quadprog cascade 984 µs, daqp
+  hierarchical 1246 µs, proxqp cascade 3620 µs; on consecutive IK ticks the box active set
+  certifies 925 of 1000 ticks without a QP (``bench/ik_vs_pink.py``).
 * ``"daqp"``: daqp's native hierarchical mode, one call (fallback: cascade, then quadprog).
 * ``"proxsuite"``: the cascade with proxqp, live per-level workspaces warm-started from their
   last result (fallback: quadprog, cascade).
@@ -25,13 +28,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sot.blas import single_threaded
 from sot.errors import ShapeError, UnknownBackendError
 from sot.hqp.backends import BACKEND_NAMES, Backend, BackendOutput, make_backend
 from sot.hqp.backends.base import start_point
 from sot.hqp.level import Level
-from sot.hqp.problem import build_problem
+from sot.hqp.problem import Problem, WeightedLevel, build_problem, normalized
 from sot.hqp.settings import HQPSettings
-from sot.hqp.solution import HQPSolution, LevelResult, evaluate_level, overall_status
+from sot.hqp.solution import (
+    HQPSolution,
+    LazyLevelResults,
+    LevelResult,
+    SolveStatus,
+    evaluate_level,
+)
 
 #: Backends tried in order for each name: on a backend failure the next one reruns the solve.
 _CHAINS: dict[str, tuple[str, ...]] = {
@@ -41,6 +51,10 @@ _CHAINS: dict[str, tuple[str, ...]] = {
     "quadprog": ("quadprog", "cascade", "proxsuite"),
     "daqp": ("daqp", "cascade", "quadprog"),
 }
+
+
+_NO_ROWS = np.zeros(0, dtype=int)
+_NO_ROWS.setflags(write=False)
 
 
 def _chain(backend: str) -> tuple[str, ...]:
@@ -69,7 +83,10 @@ class HQPSolver:
     def __init__(self, n: int, backend: str = "auto", settings: HQPSettings | None = None) -> None:
         """Validate the backend name and prepare the (lazily created) backends."""
         if int(n) != n or n < 1:
-            raise ShapeError(f"number of variables n={n!r}, expected a positive integer")
+            raise ShapeError(
+                f"number of variables n={n!r}, expected a positive integer; pass the size of x "
+                "(model.nv for a stack)"
+            )
         self.n = int(n)
         self.backend = backend
         self.settings = settings or HQPSettings()
@@ -107,43 +124,98 @@ class HQPSolver:
             ShapeError, NonFiniteError: On malformed inputs.
         """
         start = time.perf_counter()
-        problem = build_problem(levels, lower, upper, self.n)
+        return self._solve(levels, build_problem(levels, lower, upper, self.n), start)
+
+    def solve_validated(
+        self,
+        levels: Sequence[Level],
+        lower: np.ndarray,
+        upper: np.ndarray,
+        stacked: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> HQPSolution:
+        """:meth:`solve` for inputs the caller has validated (the stack, every tick).
+
+        Preconditions, not checked here: every level is unit-weighted and built by
+        :meth:`Level.from_checked` with ``n`` columns; ``lower`` and ``upper`` are float64
+        (n,), free of NaN, ``lower <= upper``, ``lower < inf`` and ``upper > -inf``;
+        ``stacked``, if given, is every level's ``(A, b)`` stacked in order.
+        """
+        start = time.perf_counter()
+        weighted = []
+        inequalities = False
+        for level in levels:
+            if level.C.shape[0]:  # drop the rows unbounded on both sides, as build_problem does
+                inequalities = True
+                kept = np.flatnonzero(np.isfinite(level.lower) | np.isfinite(level.upper))
+                C, lo, up = level.C[kept], level.lower[kept], level.upper[kept]
+            else:
+                kept, C, lo, up = _NO_ROWS, level.C, level.lower, level.upper
+            weighted.append(WeightedLevel(level.A, level.b, C, lo, up, kept, level.name))
+        if stacked is not None and stacked[0].shape[0]:
+            # badly scaled levels (rows far from unit norm) are normalized as build_problem does;
+            # one row-norm pass over the stacked rows spots them
+            squared = np.einsum("ij,ij->i", stacked[0], stacked[0])
+            if inequalities or not (squared.min() >= 1e-6 and squared.max() <= 1e6):  # RANGE²
+                weighted, stacked = [normalized(w) for w in weighted], None
+        else:
+            weighted = [normalized(w) for w in weighted]
+        problem = Problem(self.n, lower, upper, tuple(weighted), stacked)
+        return self._solve(levels, problem, start)
+
+    def _solve(self, levels: Sequence[Level], problem: Problem, start: float) -> HQPSolution:
+        """Run the backend chain on a validated problem and wrap the answer."""
         best: BackendOutput | None = None
         used: list[str] = []
         failures: list[str] = []
-        for name in self._names:
-            output = self._get(name).solve(problem)
-            if not output.applicable:
-                continue
-            used.append(name)
-            if output.failed_level is None:
-                best = output
-                break
-            failures.append(output.message)
-            if best is None or (best.failed_level or 0) < output.failed_level:
-                best = output
+        with single_threaded():  # tiny matrices: BLAS threads only add latency (sot.blas)
+            for name in self._names:
+                output = self._get(name).solve(problem)
+                if not output.applicable:
+                    continue
+                used.append(name)
+                if output.failed_level is None:
+                    best = output
+                    break
+                failures.append(output.message)
+                if best is None or (best.failed_level or 0) < output.failed_level:
+                    best = output
         if best is None:  # unreachable with the chains above; kept as a safe best effort
             best = BackendOutput(x=start_point(problem), failed_level=0, message="no backend ran")
-        results = self._results(levels, best, failures)
+        x, failed = best.x, best.failed_level
+        if failures or failed is not None:  # a best effort: make sure it keeps the hard bounds
+            x = np.clip(np.nan_to_num(np.asarray(x, dtype=float)), problem.lower, problem.upper)
+        if levels and failed == 0:
+            status = SolveStatus.FAILED  # every level failed
+        elif failures or (failed is not None and failed < len(levels)):
+            status = SolveStatus.DEGRADED
+        else:
+            status = SolveStatus.OPTIMAL
+        levels = tuple(levels)
         return HQPSolution(
-            x=best.x,
-            status=overall_status(results, fallback_used=bool(failures)),
-            levels=results,
+            x=x,
+            status=status,
+            levels=LazyLevelResults(
+                len(levels), lambda: self._results(levels, x, failed, best.message, failures)
+            ),
             backend="->".join(used),
             iterations=best.iterations,
             solve_time_s=time.perf_counter() - start,
         )
 
     def _results(
-        self, levels: Sequence[Level], output: BackendOutput, failures: list[str]
+        self,
+        levels: Sequence[Level],
+        x: np.ndarray,
+        failed_level: int | None,
+        failure_message: str,
+        failures: list[str],
     ) -> tuple[LevelResult, ...]:
         """Evaluate every level at the chosen point, marking failed levels."""
-        x = output.x
         note = "; ".join(failures)
         results = []
         for k, level in enumerate(levels):
-            failed = output.failed_level is not None and k >= output.failed_level
-            message = (note or output.message or "backend failure") if failed else None
+            failed = failed_level is not None and k >= failed_level
+            message = (note or failure_message or "backend failure") if failed else None
             result = evaluate_level(level, x, self.settings, failed_message=message)
             if failures and not failed and k == 0:
                 result = LevelResult(

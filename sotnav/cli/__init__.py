@@ -14,17 +14,18 @@ from collections.abc import Sequence
 from localization.errors import LocalizationError
 from robots.errors import RobotError
 from sot.errors import SotError
+from sotnav.cli.arguments import describe_error
 from walking.errors import WalkingError
 
 #: Subcommand modules, in the order ``--help`` lists them. Each defines ``register(subparsers)``.
-SUBCOMMANDS: tuple[str, ...] = ("walk", "play", "map", "localize", "demo")
+SUBCOMMANDS: tuple[str, ...] = ("walk", "play", "map", "localize", "demo", "node")
 
 USER_ERRORS: tuple[type[BaseException], ...] = (
     SotError,
     WalkingError,
     LocalizationError,
     RobotError,
-    FileNotFoundError,
+    OSError,
     ValueError,
 )
 
@@ -49,7 +50,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.run(args) or 0)
     except USER_ERRORS as error:
-        print(f"sotnav {args.command}: error: {error}", file=sys.stderr)
+        print(f"sotnav {args.command}: error: {describe_error(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"sotnav {args.command}: interrupted", file=sys.stderr)

@@ -23,10 +23,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--no-playback", action="store_true", help="do not write playback.html")
     parser.add_argument(
+        "--resume",
+        action="store_true",
+        help="skip the seeds already recorded in OUT/seeds with the same parameters (after an "
+        "interrupted multi-seed run)",
+    )
+    parser.add_argument(
         "--reference-executor",
         action="store_true",
         help="open-loop and mocap runs on the reference-level executor (faster multi-seed runs; "
         "the vision run always uses the full IK)",
+    )
+    parser.add_argument(
+        "--transport",
+        choices=("inprocess", "zenoh"),
+        default="inprocess",
+        help="zenoh: the vision run's localizer runs as its own process over eclipse-zenoh "
+        "(`sotnav node localizer`, spawned on loopback; see --zenoh-listen)",
+    )
+    parser.add_argument(
+        "--zenoh-listen",
+        default=None,
+        metavar="ENDPOINT",
+        help="with --transport zenoh: where the controller listens (default: a free port on "
+        "127.0.0.1)",
+    )
+    parser.add_argument(
+        "--no-spawn-localizer",
+        action="store_true",
+        help="with --transport zenoh: do not start the localizer; one connects to --zenoh-listen",
     )
     parser.set_defaults(run=run)
 
@@ -41,11 +66,27 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    if args.resume and args.transport != "inprocess":
+        raise ValueError("--resume works with --transport inprocess only; drop one of them")
     params = DemoParameters.quick() if args.quick else DemoParameters()
     if args.reference_executor:
         params = replace(params, full_ik=False)
     seeds = list(range(args.seed, args.seed + args.seeds))
-    output = run_demo(params, args.out, seeds, playback=not args.no_playback)
+    if args.transport == "zenoh":
+        from sotnav.transport.experiment import run_zenoh_demo
+
+        output = run_zenoh_demo(
+            params,
+            args.out,
+            seeds,
+            args.zenoh_listen,
+            spawn_localizer=not args.no_spawn_localizer,
+            playback=not args.no_playback,
+        )
+    else:
+        output = run_demo(
+            params, args.out, seeds, playback=not args.no_playback, resume=args.resume
+        )
     print(output.table)
     for path in output.files:
         print(f"wrote {path}")

@@ -9,19 +9,20 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
+from sotnav.cli.arguments import CliError, check_frame_slice, check_output_file
+from sotnav.playback.fileio import write_atomically
+
 
 def write_text_atomic(path: Path, text: str) -> None:
-    """Write a text file through a temporary file and a rename."""
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(text)
-    os.replace(temporary, path)
+    """Write a UTF-8 text file atomically (temporary file beside it, fsync, rename)."""
+    data = text.encode("utf-8")
+    write_atomically(path, lambda stream: stream.write(data))
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,7 +36,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--map", type=Path, required=True, help="map file from `sotnav map`")
     parser.add_argument("--kitti", type=Path, required=True, help="KITTI sequence folder")
     parser.add_argument(
-        "--frames", default=":", help="frames as a Python slice START:STOP[:STEP] (default all)"
+        "--frames",
+        default=":",
+        help="frames as a Python slice START:STOP[:STEP] (default all)",
     )
     parser.add_argument("-o", "--output", type=Path, required=True, help="POSES.txt to write")
     parser.set_defaults(run=run)
@@ -53,11 +56,16 @@ def run(args: argparse.Namespace) -> int:
     from localization.map_io import load_map
     from localization.presets import kitti_params
 
+    check_output_file(args.output, "-o/--output")
+    if args.output.suffix == ".json":
+        raise CliError(
+            f"-o/--output {args.output}: the poses file must not end in .json (the per-frame "
+            "report is written beside it with that suffix); use e.g. poses.txt"
+        )
+    check_output_file(args.output.with_suffix(".json"), "-o/--output (its .json report)")
     prior_map = load_map(args.map)
     sequence = KittiSequence.open(args.kitti)
-    frames = parse_frame_slice(args.frames, sequence.frame_ids)
-    if not args.output.parent.is_dir():
-        raise FileNotFoundError(f"output folder {args.output.parent} does not exist")
+    frames = parse_frame_slice(check_frame_slice(args.frames), sequence.frame_ids)
     scale = prior_map.stereo.width / sequence.stereo.width
     stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
     localizer = StereoLocalizer(prior_map, kitti_params(scale)[1], stereo)

@@ -6,8 +6,17 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from sotnav.cli.arguments import check_frame_slice, check_output_file
+
+if TYPE_CHECKING:
+    from localization.camera import RectifiedStereo
+    from localization.kitti import KittiSequence
+    from localization.prior_map import PriorMap
+    from localization.slam import SlamResult
 
 
 def parse_scale(text: str) -> float:
@@ -32,7 +41,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--kitti", type=Path, required=True, help="KITTI sequence folder")
     parser.add_argument(
-        "--frames", default=":", help="frames as a Python slice START:STOP[:STEP] (default all)"
+        "--frames",
+        default=":",
+        help="frames as a Python slice START:STOP[:STEP] (default all)",
     )
     parser.add_argument(
         "--use-poses", action="store_true", help="use poses.txt instead of SLAM for the poses"
@@ -40,43 +51,41 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--scale", type=parse_scale, default=1.0, help="image scale factor in (0, 1] (default 1)"
     )
-    parser.add_argument("-o", "--output", type=Path, required=True, help="map file to write")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        required=True,
+        help="map file to write (replaced only once the new map is complete)",
+    )
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
     from localization.kitti import KittiSequence, parse_frame_slice
     from localization.map_io import save_map
-    from localization.mapping import build_map_from_poses
-    from localization.presets import kitti_params, kitti_slam_params
-    from localization.slam import build_map_by_slam
 
+    check_output_file(args.output, "-o/--output")
     sequence = KittiSequence.open(args.kitti)
-    frames = parse_frame_slice(args.frames, sequence.frame_ids)
+    frames = parse_frame_slice(check_frame_slice(args.frames), sequence.frame_ids)
     stereo = sequence.stereo.scaled(args.scale) if args.scale != 1.0 else sequence.stereo
-    if not args.output.parent.is_dir():
-        raise FileNotFoundError(f"output folder {args.output.parent} does not exist")
     start = time.perf_counter()
-    with tqdm(total=len(frames), desc="map", unit="frame", file=sys.stderr) as bar:
-        if args.use_poses:
-            mapping, _ = kitti_params(args.scale)
-            posed = ((i, *sequence.resized_pair(i, stereo), sequence.pose(i)) for i in frames)
-            prior_map = build_map_from_poses(posed, stereo, mapping, lambda _: bar.update())
-        else:
-            pairs = ((i, *sequence.resized_pair(i, stereo)) for i in frames)
-            slam = build_map_by_slam(
-                pairs, stereo, kitti_slam_params(args.scale), progress=lambda _: bar.update()
-            )
-            prior_map = slam.prior_map
+    try:
+        prior_map, slam = _build(args, sequence, frames, stereo)
+    except KeyboardInterrupt:
+        kept = "the previous map is kept" if args.output.exists() else "no map was written"
+        print(
+            f"sotnav map: interrupted before the map was complete; {kept} ({args.output})",
+            file=sys.stderr,
+        )
+        raise
     elapsed = time.perf_counter() - start
     save_map(prior_map, args.output)
     print(
         f"wrote {args.output}: {prior_map.num_keyframes} keyframes, {prior_map.num_points} "
         f"points, {stereo.width}x{stereo.height} px, built in {elapsed:.1f} s"
     )
-    if not args.use_poses and sequence.poses is not None:
+    if slam is not None and sequence.poses is not None:
         truth = sequence.poses[slam.frame_ids]
         aligned = truth[0] @ slam.poses  # SLAM world = first frame's camera
         error = np.linalg.norm(aligned[:, :3, 3] - truth[:, :3, 3], axis=1)
@@ -85,3 +94,25 @@ def run(args: argparse.Namespace) -> int:
             f"max {error.max():.3f} m over {len(error)} frames"
         )
     return 0
+
+
+def _build(
+    args: argparse.Namespace, sequence: KittiSequence, frames: list[int], stereo: RectifiedStereo
+) -> tuple[PriorMap, SlamResult | None]:
+    """(map, SLAM result or None) of the selected frames."""
+    from tqdm import tqdm
+
+    from localization.mapping import build_map_from_poses
+    from localization.presets import kitti_params, kitti_slam_params
+    from localization.slam import build_map_by_slam
+
+    with tqdm(total=len(frames), desc="map", unit="frame", file=sys.stderr) as bar:
+        if args.use_poses:
+            mapping, _ = kitti_params(args.scale)
+            posed = ((i, *sequence.resized_pair(i, stereo), sequence.pose(i)) for i in frames)
+            return build_map_from_poses(posed, stereo, mapping, lambda _: bar.update()), None
+        pairs = ((i, *sequence.resized_pair(i, stereo)) for i in frames)
+        slam = build_map_by_slam(
+            pairs, stereo, kitti_slam_params(args.scale), progress=lambda _: bar.update()
+        )
+        return slam.prior_map, slam

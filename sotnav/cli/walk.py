@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from sotnav.cli.arguments import check_output_dir, non_negative_int
+
 
 def parse_pose(text: str) -> tuple[float, float, float]:
     """Parse ``X,Y,YAW`` ([m], [m], [rad])."""
@@ -36,7 +38,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     drift.add_argument("--sensor", choices=("mocap", "none"), default="mocap")
     drift.add_argument("--seeds", type=int, default=20, help="number of seeds of the sweep")
-    drift.add_argument("--seed", type=int, default=None, help="run this single seed only")
+    drift.add_argument(
+        "--seed", type=non_negative_int, default=None, help="run this single seed only (>= 0)"
+    )
     drift.add_argument("--ik", action="store_true", help="full stack instead of references")
     drift.add_argument("--com-mode", choices=("cubic", "lipm"), default="cubic")
     parser.set_defaults(run=run)
@@ -49,9 +53,12 @@ def run_drift(args: argparse.Namespace) -> int:
 
     if args.seeds < 1:
         raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    single = args.seed is not None or args.ik or args.sensor == "none"
+    if not single:
+        check_output_dir(args.out, "--out")
     trajectory = paper_walk()
     correction = CorrectionParameters(com_mode=args.com_mode)
-    if args.seed is not None or args.ik or args.sensor == "none":
+    if single:
         seed = 0 if args.seed is None else args.seed
         result = simulate(trajectory, seed, args.sensor, correction=correction, ik=args.ik)
         label = "closed" if args.sensor == "mocap" else "open"
@@ -72,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
         return run_drift(args)
     from sotnav.experiments.walk import run_walk, write_walk_outputs
 
+    check_output_dir(args.out, "--out")
     result = run_walk(args.goal, backend=args.backend)
     for path in write_walk_outputs(result, args.out):
         print(f"wrote {path}")

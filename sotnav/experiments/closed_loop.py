@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sotnav.playback.fileio import write_atomically
 from walking.closed_loop import ClosedLoopParameters, ClosedLoopResult, ClosedLoopSimulation
 from walking.correction import CorrectionParameters
 from walking.drift import DriftModel
@@ -149,7 +150,6 @@ def plot_sweep(result: SweepResult, path: Path, title: str = "") -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    path.parent.mkdir(parents=True, exist_ok=True)
     figure, axis = plt.subplots(figsize=(8, 4.5))
     for errors, label, colour in (
         (result.open_error_m, "open loop", "tab:red"),
@@ -165,7 +165,7 @@ def plot_sweep(result: SweepResult, path: Path, title: str = "") -> Path:
     axis.legend()
     axis.set_title(title or f"paper walk with drift, {result.seeds.size} seeds")
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    write_atomically(path, lambda stream: figure.savefig(stream, format="png", dpi=120))
     plt.close(figure)
     return path
 

@@ -1,16 +1,29 @@
-"""``sotnav demo`` as a function: map (cached), seeds, metrics, figures, playback page."""
+"""``sotnav demo`` as a function: map (cached), seeds, metrics, figures, playback page.
+
+Nothing is lost on an interruption. Each seed's metrics are written as soon as the seed is done
+(``OUT/seeds/seed_NNNN.json``, atomically, tagged with a hash of every parameter and of the map
+cache key); the first seed's figures are staged beside them (``OUT/seeds/seed_NNNN/``). The
+outputs of ``OUT`` (``metrics.json``, ``localization.png``, ``errors.png``, ``playback.html``)
+are only replaced, each atomically, once every seed is done, ``metrics.json`` last: an
+interrupted run leaves the previous outputs intact and says which seeds it finished and which
+it left. ``resume=True`` (``sotnav demo --resume``) skips the seeds whose record was made with
+the same parameters.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import sys
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sotnav.experiments.mapping_run import load_or_build_room_map
-from sotnav.experiments.metrics import demo_metrics
+from sotnav.experiments.errors import DemoStateError, ExperimentParameterError
+from sotnav.experiments.mapping_run import load_or_build_room_map, map_cache_key
+from sotnav.experiments.metrics import metrics_from_seeds, seed_metrics
 from sotnav.experiments.paper import RUNS, DemoParameters, PaperExperiment, SeedOutcome
 from sotnav.experiments.report import (
     comparison_table,
@@ -19,7 +32,14 @@ from sotnav.experiments.report import (
     write_metrics,
     write_playback,
 )
-from sotnav.world import load_world
+from sotnav.playback.fileio import write_atomically
+from sotnav.world import World, load_world
+
+#: Folder of the per-seed records inside the output folder.
+SEEDS_DIR = "seeds"
+#: Format tag and version of a per-seed record.
+RECORD_FORMAT = "sotnav.demo.seed"
+RECORD_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -28,15 +48,127 @@ class DemoOutput:
 
     Attributes:
         metrics: The content of ``metrics.json``.
-        outcomes: The outcome of every seed.
+        outcomes: The outcome of every seed simulated by this call (resumed seeds are not).
         files: The files written.
         table: The paper-vs-sotnav comparison table.
+        resumed: Seeds whose results were read from an earlier run's records.
     """
 
     metrics: dict[str, Any]
     outcomes: list[SeedOutcome]
     files: list[Path]
     table: str
+    resumed: list[int] = field(default_factory=list)
+
+
+def run_key(params: DemoParameters, world: World) -> str:
+    """Hash (hex, 24 characters) of every demo parameter, the world file and the map settings."""
+    digest = hashlib.sha256()
+    digest.update(f"{RECORD_FORMAT}/{RECORD_VERSION}\n".encode())
+    digest.update(json.dumps(asdict(params), sort_keys=True, default=str).encode())
+    digest.update(map_cache_key(world, params.mapping_run).encode())
+    return digest.hexdigest()[:24]
+
+
+def record_path(out_dir: Path, seed: int) -> Path:
+    """Where the record of ``seed`` is kept (``OUT/seeds/seed_NNNN.json``)."""
+    return out_dir / SEEDS_DIR / f"seed_{seed:04d}.json"
+
+
+def _figure_dir(out_dir: Path, seed: int) -> Path:
+    return out_dir / SEEDS_DIR / f"seed_{seed:04d}"
+
+
+def read_record(path: Path, key: str) -> dict[str, Any] | None:
+    """The record at ``path`` if it was made with the parameters hashed in ``key``, else None.
+
+    Raises:
+        DemoStateError: If the file exists but is not a readable record (the message says to
+            delete it).
+    """
+    if not path.is_file():
+        return None
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise DemoStateError(
+            f"{path} is not a readable demo seed record ({error}); delete it to run that seed again"
+        ) from error
+    if (
+        not isinstance(record, dict)
+        or record.get("format") != RECORD_FORMAT
+        or not isinstance(record.get("metrics"), dict)
+        or not isinstance(record.get("figures"), list)
+    ):
+        raise DemoStateError(f"{path} is not a {RECORD_FORMAT} record; delete it to run again")
+    if record.get("version") != RECORD_VERSION or record.get("key") != key:
+        return None
+    return record
+
+
+def _recorded(path: Path, key: str) -> bool:
+    """Whether ``path`` is a readable record made with ``key`` (an unreadable one is not)."""
+    try:
+        return read_record(path, key) is not None
+    except DemoStateError:
+        return False
+
+
+def _check_seeds(seeds: Sequence[int]) -> list[int]:
+    if not seeds:
+        raise ExperimentParameterError("run_demo needs at least one seed (--seeds >= 1)")
+    checked = []
+    for seed in seeds:
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ExperimentParameterError(f"run_demo: seed {seed!r} must be an integer >= 0")
+        checked.append(int(seed))
+    if len(set(checked)) != len(checked):
+        raise ExperimentParameterError(f"run_demo: seeds {checked} repeat a seed; pass each once")
+    return checked
+
+
+def prepare_output_dir(out_dir: Path) -> Path:
+    """Create ``out_dir`` (and its seed-record folder) before any long computation.
+
+    Raises:
+        ExperimentParameterError: If it is a file or cannot be created (the message says why).
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ExperimentParameterError(
+            f"output folder {out_dir} is an existing file; pass another --out"
+        )
+    try:
+        (out_dir / SEEDS_DIR).mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ExperimentParameterError(
+            f"cannot create output folder {out_dir}: {error.strerror or error}; pass a writable "
+            "--out"
+        ) from error
+    return out_dir
+
+
+def _copy_atomically(source: Path, target: Path) -> Path:
+    data = source.read_bytes()
+    return write_atomically(target, lambda stream: stream.write(data))
+
+
+def _write_figures(
+    experiment: PaperExperiment, outcome: SeedOutcome, folder: Path, playback: bool
+) -> list[str]:
+    names = [
+        plot_localization(outcome, folder / "localization.png").name,
+        plot_errors(outcome, folder / "errors.png").name,
+    ]
+    if playback:
+        names.append(write_playback(experiment, outcome, folder / "playback.html").name)
+    return names
+
+
+def _usable(record: dict[str, Any] | None, figures_dir: Path, needed: Sequence[str]) -> bool:
+    if record is None:
+        return False
+    return all(name in record["figures"] and (figures_dir / name).is_file() for name in needed)
 
 
 def run_demo(
@@ -46,21 +178,35 @@ def run_demo(
     cache_dir: Path | None = None,
     show_progress: bool = True,
     playback: bool = True,
+    resume: bool = False,
+    log: Callable[[str], None] | None = None,
 ) -> DemoOutput:
     """Run the experiment on ``seeds`` (the first one gives the headline figures and plots).
 
+    Args:
+        params: Every setting of the demo.
+        out_dir: Output folder (created first, so a bad path fails before any computation).
+        seeds: Drift seeds, distinct integers >= 0.
+        cache_dir: Map cache folder (default ``$SOTNAV_CACHE/maps``).
+        show_progress: Show tqdm progress bars on stderr.
+        playback: Also write ``playback.html``.
+        resume: Skip the seeds recorded in ``out_dir/seeds`` with the same parameters.
+        log: Receives the progress and interruption messages (default: stderr).
+
     Raises:
-        ValueError: If ``seeds`` is empty.
+        ExperimentParameterError: If ``seeds`` is empty, repeats a seed or holds a negative one,
+            or ``out_dir`` cannot be created.
+        DemoStateError: If a seed record in ``out_dir/seeds`` is unreadable.
     """
     from tqdm import tqdm
 
-    if not seeds:
-        raise ValueError("run_demo needs at least one seed (--seeds >= 1)")
+    seeds = _check_seeds(seeds)
+    say = log or (lambda text: tqdm.write(text, file=sys.stderr))  # clears the progress bar
     start = time.perf_counter()
     world = load_world(params.world)
-
-    def say(text: str) -> None:
-        print(text, file=sys.stderr)
+    out_dir = prepare_output_dir(Path(out_dir))
+    key = run_key(params, world)
+    needed_figures = ["localization.png", "errors.png"] + (["playback.html"] if playback else [])
 
     with tqdm(
         total=1, desc="mapping run", unit="frame", file=sys.stderr, disable=not show_progress
@@ -71,11 +217,30 @@ def run_demo(
             bar.n = done
             bar.refresh()
 
-        room_map = load_or_build_room_map(world, params.mapping_run, cache_dir, on_frame, say)
+        try:
+            room_map = load_or_build_room_map(world, params.mapping_run, cache_dir, on_frame, say)
+        except KeyboardInterrupt:
+            say(
+                "interrupted during the mapping run: no map was cached, nothing in "
+                f"{out_dir} changed"
+            )
+            raise
         if room_map.cached:
             bar.set_postfix_str(f"cached {room_map.path.name}")
     experiment = PaperExperiment(world, room_map, params)
+
+    if not resume:
+        done_before = [s for s in seeds if _recorded(record_path(out_dir, s), key)]
+        if done_before:
+            say(
+                f"{len(done_before)} of the requested seeds ({done_before}) were already run "
+                f"with these parameters in {out_dir / SEEDS_DIR}; running them again (pass "
+                "--resume to skip them)"
+            )
     outcomes: list[SeedOutcome] = []
+    per_seed: list[dict[str, Any]] = []
+    resumed: list[int] = []
+    finished: list[int] = []
     with tqdm(
         total=len(seeds) * len(RUNS),
         desc="walks",
@@ -83,28 +248,56 @@ def run_demo(
         file=sys.stderr,
         disable=not show_progress,
     ) as bar:
-        for seed in seeds:
+        for index, seed in enumerate(seeds):
+            path = record_path(out_dir, seed)
+            figures_dir = _figure_dir(out_dir, seed)
+            record = read_record(path, key) if resume else None
+            if _usable(record, figures_dir, needed_figures if index == 0 else ()):
+                per_seed.append(record["metrics"])  # type: ignore[index]
+                resumed.append(seed)
+                finished.append(seed)
+                bar.update(len(RUNS))
+                continue
 
             def on_run(name: str, seed: int = seed) -> None:
                 bar.set_postfix_str(f"seed {seed} {name}")
                 bar.update(1)
 
-            outcomes.append(experiment.run_seed(int(seed), on_run))
-    metrics = demo_metrics(
-        outcomes,
-        experiment.walk,
-        room_map.error,
-        room_map.cached,
-        params.latency_budget_s,
-        time.perf_counter() - start,
+            try:
+                outcome = experiment.run_seed(seed, on_run)
+                metrics = seed_metrics(outcome, experiment.walk, params.latency_budget_s)
+                figures = (
+                    _write_figures(experiment, outcome, figures_dir, playback) if index == 0 else []
+                )
+                record = {
+                    "format": RECORD_FORMAT,
+                    "version": RECORD_VERSION,
+                    "key": key,
+                    "seed": seed,
+                    "metrics": metrics,
+                    "figures": figures,
+                }
+                payload = json.dumps(record, indent=1, allow_nan=False).encode()
+                write_atomically(path, lambda stream, payload=payload: stream.write(payload))
+            except BaseException as error:
+                left = seeds[index:]
+                what = "interrupted" if isinstance(error, KeyboardInterrupt) else "stopped"
+                say(
+                    f"{what} at seed {seed} ({type(error).__name__}): seeds {finished} are done "
+                    f"and kept in {out_dir / SEEDS_DIR}; seeds {left} are left; the outputs of "
+                    f"{out_dir} are unchanged. Run the same command with --resume to continue."
+                )
+                raise
+            outcomes.append(outcome)
+            per_seed.append(metrics)
+            finished.append(seed)
+    if resumed:
+        say(f"resumed seeds {resumed} from {out_dir / SEEDS_DIR}")
+    metrics = metrics_from_seeds(
+        per_seed, room_map.error, room_map.cached, time.perf_counter() - start
     )
-    out_dir.mkdir(parents=True, exist_ok=True)
-    files = [
-        plot_localization(outcomes[0], out_dir / "localization.png"),
-        plot_errors(outcomes[0], out_dir / "errors.png"),
-    ]
-    if playback:
-        files.append(write_playback(experiment, outcomes[0], out_dir / "playback.html"))
+    staged = _figure_dir(out_dir, seeds[0])
+    files = [_copy_atomically(staged / name, out_dir / name) for name in needed_figures]
     metrics["wall_s"] = time.perf_counter() - start
     files.insert(0, write_metrics(metrics, out_dir / "metrics.json"))
-    return DemoOutput(metrics, outcomes, files, comparison_table(metrics))
+    return DemoOutput(metrics, outcomes, files, comparison_table(metrics), resumed)

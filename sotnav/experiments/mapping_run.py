@@ -8,13 +8,16 @@ by the known start camera pose only (``initial_pose``). The map's error against 
 measured afterwards (keyframe camera positions, and map points against the rendered depth).
 
 Maps are cached under ``$SOTNAV_CACHE/maps`` (default ``~/.cache/sotnav/maps``), keyed by a
-hash of the world file contents and of the mapping parameters.
+hash of the world file contents, of the mapping parameters and of the source code that builds
+the map (the localization package, the renderer and the walking stack), so a map built by older
+code is never reused.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -28,6 +31,7 @@ from localization.presets import indoor_slam_params
 from localization.prior_map import PriorMap
 from localization.slam import build_map_by_slam
 from robots import load_robot
+from sotnav.experiments.errors import ExperimentParameterError
 from sotnav.experiments.head_cameras import HeadCameras
 from sotnav.experiments.walk_plan import PaperWalkParameters, plan_paper_walk
 from sotnav.playback.fileio import write_atomically
@@ -58,14 +62,33 @@ class MappingRunParameters:
     depth_check_keyframes: int = 8
 
     def __post_init__(self) -> None:
-        if self.frame_step_ticks < 1 or self.max_features < 50 or self.local_keyframes < 1:
-            raise ValueError(
-                "MappingRunParameters: need frame_step_ticks >= 1, max_features >= 50 and "
-                f"local_keyframes >= 1, got {self.frame_step_ticks}, {self.max_features}, "
-                f"{self.local_keyframes}"
+        if not isinstance(self.walk, PaperWalkParameters):
+            raise ExperimentParameterError(
+                f"MappingRunParameters.walk must be a PaperWalkParameters, got "
+                f"{type(self.walk).__name__}"
             )
-        if self.depth_check_keyframes < 1:
-            raise ValueError("MappingRunParameters.depth_check_keyframes must be >= 1")
+        for name, low in (
+            ("frame_step_ticks", 1),
+            ("max_features", 50),
+            ("local_keyframes", 1),
+            ("depth_check_keyframes", 1),
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < low:
+                raise ExperimentParameterError(
+                    f"MappingRunParameters.{name}={value!r} must be an integer >= {low}"
+                )
+        value = self.keyframe_translation_m
+        if (
+            not isinstance(value, (int, float))
+            or isinstance(value, bool)
+            or not math.isfinite(value)
+            or value <= 0
+        ):
+            raise ExperimentParameterError(
+                f"MappingRunParameters.keyframe_translation_m={value!r} must be a finite number "
+                "> 0 [m]"
+            )
 
 
 @dataclass(frozen=True)
@@ -120,20 +143,34 @@ def cache_directory() -> Path:
 
 
 def map_cache_key(world: World, params: MappingRunParameters) -> str:
-    """Hash (hex, 24 characters) of the world file contents and the mapping parameters.
+    """Hash (hex, 24 characters) of the world file, the mapping parameters and the map code.
 
     Raises:
-        ValueError: If the world was not loaded from a file (nothing to hash).
+        ExperimentParameterError: If the world was not loaded from a file (nothing to hash).
     """
     if world.source_path is None:
-        raise ValueError(
+        raise ExperimentParameterError(
             f"world {world.name!r} has no source file; load it with sotnav.world.load_world"
         )
     digest = hashlib.sha256()
     digest.update(f"sotnav-map-cache/{CACHE_FORMAT}\n".encode())
     digest.update(Path(world.source_path).read_bytes())
     digest.update(json.dumps(asdict(params), sort_keys=True, default=str).encode())
+    for source in _map_builder_sources():
+        digest.update(source.read_bytes())
     return digest.hexdigest()[:24]
+
+
+def _map_builder_sources() -> list[Path]:
+    """The source files whose code decides the map's content (sorted, for a stable hash)."""
+    import localization
+    import sotnav.world
+    import walking
+
+    files = [*Path(localization.__file__).parent.glob("*.py")]
+    files += [*Path(sotnav.world.__file__).parent.glob("*.py"), Path(__file__)]
+    files += [Path(walking.__file__).parent / name for name in ("whole_body.py", "pattern.py")]
+    return sorted(files)
 
 
 def _positions_error(estimated: np.ndarray, truth: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ from sotnav.experiments.walk_plan import PlannedWalk
 #: Fields that depend on the machine's speed (excluded from the determinism check).
 TIMING_FIELDS = (
     "localization_rate_hz",
+    "localization_rate_wall_hz",
     "localization_compute_mean_s",
     "localization_compute_max_s",
     "localization_over_budget_frames",
@@ -62,6 +63,8 @@ METRICS_SCHEMA: dict[str, Any] = {
         "localization_mean_error_m": {"type": ["number", "null"], "minimum": 0},
         "localization_max_error_m": {"type": ["number", "null"], "minimum": 0},
         "localization_rate_hz": {"type": "number", "exclusiveMinimum": 0},
+        "localization_rate_clock": {"enum": ["cpu", "wall"]},
+        "localization_rate_wall_hz": {"type": "number", "exclusiveMinimum": 0},
         "localization_frames": _COUNT,
         "lost_frames": _COUNT,
         "vo_frames": _COUNT,
@@ -161,6 +164,11 @@ def seed_metrics(
     usable = log.usable()
     errors = log.position_errors_xy_m()[usable]
     compute = np.asarray(log.compute_s)
+    compute_cpu = np.asarray(log.compute_cpu_s)
+    # the rate "on one core" is from CPU time when every frame has it (the in-process plugin),
+    # else from the wall clock (e.g. estimates received from another process)
+    cpu_clock = compute_cpu.size == compute.size and compute_cpu.size > 0
+    rate_compute = compute_cpu if cpu_clock else compute
     render = np.asarray(log.render_s)
     statuses = log.status
     ticks = np.concatenate([r.tick_s for r in runs.values() if r.tick_s.size])
@@ -170,7 +178,9 @@ def seed_metrics(
         "mocap_closed_loop_final_error_m": runs["mocap"].result.final_error_m,
         "localization_mean_error_m": float(errors.mean()) if errors.size else None,
         "localization_max_error_m": float(errors.max()) if errors.size else None,
-        "localization_rate_hz": float(1.0 / compute.mean()),
+        "localization_rate_hz": float(1.0 / max(rate_compute.mean(), 1e-9)),
+        "localization_rate_clock": "cpu" if cpu_clock else "wall",
+        "localization_rate_wall_hz": float(1.0 / max(compute.mean(), 1e-9)),
         "localization_frames": len(statuses),
         "lost_frames": int(sum(s is EstimateStatus.LOST for s in statuses)),
         "vo_frames": int(sum(s is EstimateStatus.VO for s in statuses)),
@@ -206,6 +216,19 @@ def demo_metrics(
 ) -> dict[str, Any]:
     """``metrics.json``: the first seed's figures, the map, and per-seed lists when K > 1."""
     per_seed = [seed_metrics(o, walk, latency_budget_s) for o in outcomes]
+    return metrics_from_seeds(per_seed, map_error, map_cached, wall_s)
+
+
+def metrics_from_seeds(
+    per_seed: list[dict[str, Any]], map_error: MapError, map_cached: bool, wall_s: float
+) -> dict[str, Any]:
+    """``metrics.json`` from the :func:`seed_metrics` of each seed (the first gives the headline).
+
+    Raises:
+        ValueError: If ``per_seed`` is empty.
+    """
+    if not per_seed:
+        raise ValueError("metrics_from_seeds needs the metrics of at least one seed")
     metrics = dict(per_seed[0])
     metrics["map"] = _map_block(map_error)
     metrics["map_build_s"] = map_error.build_s

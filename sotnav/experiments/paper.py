@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import math
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -18,6 +20,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from localization.localizer import StereoLocalizer
+from localization.pose import POSE_MODES
 from localization.presets import indoor_params
 from robots import load_robot
 from sotnav.experiments.ball import (
@@ -29,6 +32,7 @@ from sotnav.experiments.ball import (
     place_hand,
     release_ball,
 )
+from sotnav.experiments.errors import ExperimentParameterError
 from sotnav.experiments.head_cameras import HeadCameras
 from sotnav.experiments.mapping_run import MappingRunParameters, RoomMap
 from sotnav.experiments.vision_sensor import VisionLog, VisionSensor
@@ -41,6 +45,11 @@ from walking.mocap import MocapParameters, MotionCapturePlugin
 from walking.whole_body import WalkingStack
 
 RUNS = ("open_loop", "vision", "mocap")
+
+
+def _finite(value: object) -> bool:
+    """Whether ``value`` is a finite int or float (not a bool)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -73,6 +82,49 @@ class DemoParameters:
     mocap: MocapParameters = field(default_factory=MocapParameters)
     ball: BallParameters = field(default_factory=BallParameters)
     full_ik: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.world, (str, os.PathLike)) or not str(self.world):
+            raise ExperimentParameterError(
+                f"DemoParameters.world={self.world!r} must be a shipped world name "
+                "(e.g. 'paper_room') or the path of a world .json file"
+            )
+        for name, kind in (
+            ("walk", PaperWalkParameters),
+            ("mapping", MappingRunParameters),
+            ("drift", DriftModel),
+            ("mocap", MocapParameters),
+            ("ball", BallParameters),
+        ):
+            value = getattr(self, name)
+            if not isinstance(value, kind):
+                raise ExperimentParameterError(
+                    f"DemoParameters.{name} must be a {kind.__name__}, got {type(value).__name__}"
+                )
+        rate = self.localizer_rate_hz
+        if not _finite(rate) or not 0 < rate <= 1000:
+            raise ExperimentParameterError(
+                f"DemoParameters.localizer_rate_hz={rate!r} must be a number in (0, 1000] [Hz]"
+            )
+        budget = self.latency_budget_s
+        if budget is not None and (not _finite(budget) or not 0 <= budget < 10):
+            raise ExperimentParameterError(
+                f"DemoParameters.latency_budget_s={budget!r} must be in [0, 10) [s], or None to "
+                "use the measured compute time"
+            )
+        features = self.localizer_features
+        if not isinstance(features, int) or isinstance(features, bool) or features < 50:
+            raise ExperimentParameterError(
+                f"DemoParameters.localizer_features={features!r} must be an integer >= 50"
+            )
+        if self.pose_mode not in POSE_MODES:
+            raise ExperimentParameterError(
+                f"DemoParameters.pose_mode={self.pose_mode!r} is unknown; valid: {POSE_MODES}"
+            )
+        if not isinstance(self.full_ik, bool):
+            raise ExperimentParameterError(
+                f"DemoParameters.full_ik={self.full_ik!r} must be True or False"
+            )
 
     @property
     def mapping_run(self) -> MappingRunParameters:
@@ -140,10 +192,13 @@ class _TimedExecutor(StackExecutor):
 
 
 def final_configuration(result: ClosedLoopResult, stack: WalkingStack) -> np.ndarray:
-    """The configuration (nq,) at the end of a walk; settled on the final feet if none logged."""
+    """The configuration (nq,) at the end of a walk, settle steps included.
+
+    Without a logged configuration (reference executor), the stack is settled on the final feet.
+    """
     if result.q is not None:
         return result.q[-1].copy()
-    refs = result.references
+    refs = result.final_references
     left, right = refs.left_ankle[-1], refs.right_ankle[-1]
     q = stack.initial_configuration(left, right)
     stack.set_references(left, right, refs.com_m[-1, :2])
@@ -219,7 +274,7 @@ class PaperExperiment:
                 vision_log, over_budget = sensor.log, sensor.over_budget
             q_end = final_configuration(result, stack)
             belief = believed_transform_odom_to_world(
-                self.walk.trajectory.left_ankle[-1], result.references.left_ankle[-1]
+                self.walk.trajectory.left_ankle[-1], result.final_references.left_ankle[-1]
             )
             ball_target = hand_target_odom(self.target, self.params.ball, belief)
             placement = place_hand(self.robot, q_end, ball_target, self.params.ball)

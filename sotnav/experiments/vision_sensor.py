@@ -21,6 +21,7 @@ import numpy as np
 from localization.localizer import StereoLocalizer
 from localization.plugin import StereoLocalizerPlugin
 from sot.sensors import ConfigurationMessage, EstimateStatus, PoseEstimate, SensorPlugin
+from sotnav.experiments.errors import ExperimentParameterError
 from sotnav.experiments.head_cameras import HeadCameras
 from sotnav.world import WorldRenderer
 
@@ -37,7 +38,9 @@ class VisionLog:
         estimated: Estimated world_M_camera (4, 4) per frame.
         truth: True world_M_camera (4, 4) per frame.
         status: Estimate status per frame.
-        compute_s: Measured compute time per frame (rendering excluded) [s].
+        compute_s: Measured compute time per frame (rendering excluded), wall clock [s].
+        compute_cpu_s: The same in process CPU time (one core, independent of the machine's
+            load) [s]; empty when the source does not measure it.
         render_s: Rendering time per frame [s].
         latency_s: Latency given to the simulation per frame [s].
     """
@@ -47,6 +50,7 @@ class VisionLog:
     truth: list[np.ndarray] = field(default_factory=list)
     status: list[EstimateStatus] = field(default_factory=list)
     compute_s: list[float] = field(default_factory=list)
+    compute_cpu_s: list[float] = field(default_factory=list)
     render_s: list[float] = field(default_factory=list)
     latency_s: list[float] = field(default_factory=list)
 
@@ -87,7 +91,9 @@ class VisionSensor(SensorPlugin):
         name: str = "vision",
     ) -> None:
         if latency_budget_s is not None and not 0 <= latency_budget_s < 10:
-            raise ValueError(f"latency_budget_s={latency_budget_s} must be in [0, 10) [s] or None")
+            raise ExperimentParameterError(
+                f"latency_budget_s={latency_budget_s} must be in [0, 10) [s] or None"
+            )
         self.renderer = renderer
         self.cameras = cameras
         self.truth = truth
@@ -99,6 +105,7 @@ class VisionSensor(SensorPlugin):
         self._configuration: ConfigurationMessage | None = None
         self._pending_truth = np.eye(4)
         self._pending_render_s = 0.0
+        self._pending_render_cpu_s = 0.0
         self._inner = StereoLocalizerPlugin(
             localizer, self._images_at, rate_hz, name, predict_pose=self._predict
         )
@@ -112,11 +119,12 @@ class VisionSensor(SensorPlugin):
     def _images_at(self, time_s: float) -> tuple[np.ndarray, np.ndarray]:
         import time
 
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         left = np.asarray(self.truth(time_s), dtype=float)
         view = self.renderer.render_rig(self.cameras.rig, left)
         self._pending_truth = left
         self._pending_render_s = time.perf_counter() - start
+        self._pending_render_cpu_s = time.process_time() - start_cpu
         return view.left.image, view.right.image
 
     def _predict(self, message: ConfigurationMessage, time_s: float) -> np.ndarray:
@@ -128,6 +136,7 @@ class VisionSensor(SensorPlugin):
         if estimate is None:
             return None
         compute = max(float(estimate.latency_s) - self._pending_render_s, 0.0)
+        compute_cpu = estimate.info.get("compute_cpu_s")
         latency = compute
         if self.latency_budget_s is not None:
             if compute > self.latency_budget_s:
@@ -140,10 +149,15 @@ class VisionSensor(SensorPlugin):
         log.truth.append(self._pending_truth.copy())
         log.status.append(estimate.status)
         log.compute_s.append(compute)
+        if compute_cpu is not None:
+            compute_cpu = max(float(compute_cpu) - self._pending_render_cpu_s, 0.0)
+            log.compute_cpu_s.append(compute_cpu)
         log.render_s.append(self._pending_render_s)
         log.latency_s.append(latency)
         if estimate.usable and self._configuration is not None:
             odom_camera = self.cameras.left_transform(self._configuration.q)
             self._world_M_odom = estimate.transform_frame_to_world @ np.linalg.inv(odom_camera)
         info = dict(estimate.info, compute_s=compute)
+        if compute_cpu is not None:
+            info["compute_cpu_s"] = compute_cpu
         return replace(estimate, latency_s=latency, info=info)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from sotnav.experiments.errors import ExperimentParameterError
 from sotnav.world import World
 from walking.footstep_plan import FootstepPlan
 from walking.footsteps import plan_footsteps
@@ -21,7 +22,11 @@ class PaperWalkParameters:
     """The walk to the shelf.
 
     Attributes:
-        stride_m: Largest forward step of a foot [m] (the paper's short stride by default).
+        stride_m: Largest forward step of a foot [m]; the default is the paper's short stride
+            (``walking.scenarios.PAPER_STRIDE_M``, 0.072 m), which plans 29 steps in the paper
+            room (its path around the boxes is shorter than the paper's). 0.066 m plans the
+            paper's 32 steps; over 20 seeds it ended 1.41 cm off with vision against 1.08 cm
+            (README, Results).
         distance_m: Walk this far along the start -> goal line instead of to the goal [m]
             (None: to the world's goal). Used by the quick demo.
         gaze_point_world: (x, y, z) [m] point the left camera looks at during the walk; low
@@ -33,12 +38,32 @@ class PaperWalkParameters:
     gaze_point_world: tuple[float, float, float] = (3.0, 0.0, 0.3)
 
     def __post_init__(self) -> None:
-        if not math.isfinite(self.stride_m) or self.stride_m <= 0:
-            raise ValueError(f"PaperWalkParameters.stride_m={self.stride_m} must be > 0 [m]")
-        if self.distance_m is not None and not 0 < self.distance_m < 1e3:
-            raise ValueError(f"PaperWalkParameters.distance_m={self.distance_m} must be > 0 [m]")
-        if len(self.gaze_point_world) != 3 or not all(map(math.isfinite, self.gaze_point_world)):
-            raise ValueError("PaperWalkParameters.gaze_point_world must be 3 finite numbers [m]")
+        if not _finite_number(self.stride_m) or self.stride_m <= 0:
+            raise ExperimentParameterError(
+                f"PaperWalkParameters.stride_m={self.stride_m!r} must be a finite number > 0 [m]"
+            )
+        if self.distance_m is not None and not (
+            _finite_number(self.distance_m) and 0 < self.distance_m < 1e3
+        ):
+            raise ExperimentParameterError(
+                f"PaperWalkParameters.distance_m={self.distance_m!r} must be in (0, 1000) [m], or "
+                "None to walk to the world's goal"
+            )
+        gaze = self.gaze_point_world
+        if (
+            not isinstance(gaze, (tuple, list))
+            or len(gaze) != 3
+            or not all(map(_finite_number, gaze))
+        ):
+            raise ExperimentParameterError(
+                f"PaperWalkParameters.gaze_point_world={gaze!r} must be 3 finite numbers "
+                "(x, y, z) [m]"
+            )
+
+
+def _finite_number(value: object) -> bool:
+    """Whether ``value`` is a finite int or float (not a bool)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -69,7 +94,9 @@ def walk_goal_xyyaw(world: World, params: PaperWalkParameters) -> tuple[float, f
     direction = np.array([goal.x_m - start.x_m, goal.y_m - start.y_m])
     length = float(np.linalg.norm(direction))
     if length == 0:
-        raise ValueError(f"world {world.name!r}: start and goal coincide; set distance_m=None")
+        raise ExperimentParameterError(
+            f"world {world.name!r}: start and goal coincide; set distance_m=None"
+        )
     point = np.array([start.x_m, start.y_m]) + direction / length * params.distance_m
     return (float(point[0]), float(point[1]), start.yaw_rad)
 

@@ -144,7 +144,10 @@ def _read_arrays(path: Path) -> dict[str, np.ndarray]:
         with np.load(path, allow_pickle=False) as archive:
             return {key: archive[key] for key in archive.files}
     except (OSError, ValueError, zipfile.BadZipFile) as error:
-        raise RunFormatError(f"{str(path)!r} is not a readable npz archive: {error}") from error
+        raise RunFormatError(
+            f"{str(path)!r} is not a readable npz archive (corrupt or truncated; {error}); "
+            "record the run again with sotnav.playback.save_run"
+        ) from error
 
 
 def load_run(run_dir: str | os.PathLike[str], robot_loader: RobotLoader | None = None) -> Recording:

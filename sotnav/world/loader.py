@@ -58,8 +58,15 @@ def _resolve(path_or_name: str | Path) -> Path:
     text = str(path_or_name)
     if text.endswith(".json") or "/" in text or isinstance(path_or_name, Path):
         path = Path(path_or_name)
+        if path.is_dir():
+            raise WorldFormatError(
+                f"world file {path} is a directory; pass the path of a world .json file"
+            )
         if not path.is_file():
-            raise FileNotFoundError(f"world file {path} does not exist")
+            raise FileNotFoundError(
+                f"world file {path} does not exist; pass a shipped world name "
+                f"{list(shipped_world_names())} or the path of a world .json file"
+            )
         return path
     names = shipped_world_names()
     if text not in names:
@@ -350,6 +357,10 @@ def load_world(path_or_name: str | Path = "paper_room") -> World:
     path = _resolve(path_or_name)
     try:
         raw = json.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as error:
+        raise WorldFormatError(
+            f"{path}: not a UTF-8 text file (byte {error.start}); a world file is JSON text"
+        ) from error
     except json.JSONDecodeError as error:
         raise WorldFormatError(
             f"{path}: not valid JSON (line {error.lineno}, column {error.colno}): {error.msg}"

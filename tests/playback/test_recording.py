@@ -87,7 +87,7 @@ def test_overlay_validation_names_the_field():
     bad_pose[0, 0, 0] = 2.0
     with pytest.raises(RecordingError, match=r"camera_poses\[0\] is not a rigid transform"):
         Overlays(camera_poses=bad_pose)
-    with pytest.raises(RecordingError, match=r"camera_times_s has shape \(2,\), expected \(1\)"):
+    with pytest.raises(RecordingError, match=r"camera_times_s has shape \(2,\), expected \(1,\)"):
         Overlays(camera_poses=np.eye(4)[None], camera_times_s=[0.0, 1.0])
 
 

@@ -140,9 +140,9 @@ def test_wrong_shape_gives_expected_shape(hrp2) -> None:
     stack, q = standing_stack(hrp2)
     stack.task("com").set_target(np.zeros(2))
     stack.task("hand").set_target(pin.SE3.Identity())
-    with pytest.raises(ShapeError, match=r"expected \(37\)"):
+    with pytest.raises(ShapeError, match=r"expected \(37,\)"):
         stack.solve(q[:-1], DT)
-    with pytest.raises(ShapeError, match=r"expected \(2\)"):
+    with pytest.raises(ShapeError, match=r"expected \(2,\)"):
         stack.task("com").set_target(np.zeros(3))
 
 

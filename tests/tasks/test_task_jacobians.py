@@ -111,3 +111,37 @@ def test_frame_feedforward_matches_moving_target(hrp2) -> None:
     task.set_target(moved(-1.0))
     minus = task.compute_error(kinematics)
     np.testing.assert_allclose(-(plus - minus) / (2 * dt), feedforward, atol=1e-5)
+
+
+@pytest.mark.parametrize("robot_name", ["hrp2", "talos"])
+def test_fused_fill_matches_the_separate_methods(robot_name: str, request) -> None:
+    """``fill`` (the stack's one-pass path) writes the same rows as the three separate calls."""
+    from tasks import EqualityTask, OrientationTask, PositionTask
+
+    robot = request.getfixturevalue(robot_name)
+    rng = np.random.default_rng(7)
+    tasks = [t for t in make_tasks(robot, rng) if isinstance(t, EqualityTask)]
+    moving = rng.normal(size=6)
+    for task in (
+        PositionTask("p", robot.frames.right_gripper),
+        OrientationTask("o", robot.frames.waist),
+        FrameTask("yz", robot.frames.right_gripper, axes=("y", "z")),
+        FrameTask("mixed", robot.frames.left_sole, axes=("x", "yaw")),
+    ):
+        task.bind(robot.model)
+        task.set_target(random_pose(rng), velocity=moving)
+        tasks.append(task)
+    kinematics = Kinematics(robot.model)
+    kinematics.update(random_configuration(robot.model, rng))
+    for task in tasks:
+        jacobian = np.full((task.dim, robot.model.nv), np.nan)
+        target = np.full(task.dim, np.nan)
+        error = task.fill(kinematics, jacobian, target)
+        expected_error = task.compute_error(kinematics)
+        np.testing.assert_allclose(error, expected_error, atol=1e-12, err_msg=task.name)
+        np.testing.assert_allclose(
+            jacobian, task.compute_jacobian(kinematics), atol=1e-12, err_msg=task.name
+        )
+        np.testing.assert_allclose(
+            target, task.velocity_target(expected_error, kinematics), atol=1e-12, err_msg=task.name
+        )

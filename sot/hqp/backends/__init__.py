@@ -36,7 +36,7 @@ def make_backend(name: str, n: int, settings: HQPSettings) -> Backend:
         UnknownBackendError: If the name is unknown (the message lists the known ones).
     """
     if name == "cascade":
-        return ReducedCascadeBackend(n, settings, DaqpSubSolver(settings))
+        return ReducedCascadeBackend(n, settings, DaqpSubSolver(settings), box_active_set=True)
     if name == "proxsuite":
         return ReducedCascadeBackend(n, settings, ProxsuiteSubSolver(settings))
     if name == "quadprog":

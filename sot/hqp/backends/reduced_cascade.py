@@ -22,12 +22,19 @@ Level k, with weighted equalities ``A x = b`` and inequalities ``l ≤ C x ≤ u
    μ = ``settings.regularization`` × (largest squared row norm of the level, at least 1) makes
    the Hessian positive definite; it shifts the level's cost by at most μ‖x‖².
 3. *Freeze* — the optimal residual of ``A x`` is unique, so the level's optimal set is
-   ``A x = A x*`` (``x0 ← x*``, ``Z ← Z · null(A Z)``, by column-pivoted QR with relative
-   rank tolerance ``settings.rank_tol``); its inequality rows join the hard set with bounds
-   relaxed by their violation at x*, widened by ``settings.freeze_tol`` against round-off.
+   ``A x = A x*`` (``x0 ← x*``, ``Z ← Z · null(A Z)``, by column-pivoted QR with rank
+   tolerance ``settings.rank_tol`` relative to the level's largest row norm); its inequality
+   rows join the hard set with bounds relaxed by their violation at x*, widened by
+   ``settings.freeze_tol`` against round-off.
 
 Finally x is the minimum-norm point of the remaining optimal set: the projection
 ``x0 − Z Zᵀ x0`` when it meets the hard set, else a last QP.
+
+With ``box_active_set=True`` (the default ``"cascade"`` backend), hierarchies without inequality
+rows are first tried by :class:`~sot.hqp.backends.box_active_set.BoxActiveSet`: the cascade
+with the bounds of the previous solve's active set fixed, certified by its KKT conditions (no
+QP); the cascade above runs only when that certificate fails, and its active bounds warm the
+next call.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from sot.hqp.backends.base import BackendOutput, start_point
+from sot.hqp.backends.box_active_set import BoxActiveSet
 from sot.hqp.backends.subsolvers import SubSolver
 from sot.hqp.problem import Problem, WeightedLevel
 from sot.hqp.settings import HQPSettings
@@ -86,6 +94,11 @@ class _HardSet:
         return rows[keep], lower, upper
 
 
+def _largest_row_norm(rows: np.ndarray) -> float:
+    """Largest Euclidean norm of the rows (m, n) (0 for no rows)."""
+    return float(np.sqrt(np.einsum("ij,ij->i", rows, rows).max(initial=0.0)))
+
+
 class _Factor:
     """Rank-revealing factorization of a level's reduced equality rows M (m, r).
 
@@ -96,14 +109,16 @@ class _Factor:
     tenth of an SVD at these sizes.
     """
 
-    def __init__(self, M: np.ndarray, rank_tol: float) -> None:
+    def __init__(self, M: np.ndarray, rank_tol: float, row_scale: float = 1.0) -> None:
         m, r = M.shape
         packed, pivots, tau, _, info = lapack.dgeqp3(M.T.copy(order="F"))
         if info != 0:
             raise np.linalg.LinAlgError(f"dgeqp3 failed with info {info}")
         reflectors = min(m, r)
         diagonal = np.abs(packed.diagonal())
-        threshold = rank_tol * max(float(diagonal[0]), 1.0)
+        # relative to the level's own rows (row_scale: their largest norm), not only to M = A Z:
+        # rows a higher level already spans leave M as round-off of the size of A, not of 1
+        threshold = rank_tol * max(float(diagonal[0]), 1.0, row_scale)
         self.rank = int(np.count_nonzero(diagonal > threshold))
         if reflectors < r:
             square = np.zeros((r, r), order="F")
@@ -182,14 +197,35 @@ class ReducedCascadeBackend:
         subsolver: The dense QP solver used when the fast path does not apply.
     """
 
-    def __init__(self, n: int, settings: HQPSettings, subsolver: SubSolver) -> None:
+    def __init__(
+        self, n: int, settings: HQPSettings, subsolver: SubSolver, box_active_set: bool = False
+    ) -> None:
         self.n = n
         self.settings = settings
         self.subsolver = subsolver
         self.name = f"cascade:{subsolver.name}"
         self.qp_solves = 0  # how many level QPs the fast path could not avoid (diagnostics)
+        self.box = BoxActiveSet(n, settings) if box_active_set else None
+        self.box_solves = 0  # solves certified by the warm-started box active set (diagnostics)
 
     def solve(self, problem: Problem) -> BackendOutput:
+        box = self.box
+        if box is not None and not (problem.n == self.n and BoxActiveSet.applies(problem)):
+            box = None
+        if box is not None:
+            x = box.solve(problem)
+            if x is not None:
+                self.box_solves += 1
+                np.maximum(x, problem.lower, out=x)  # exactly within the bounds (a fresh x)
+                np.minimum(x, problem.upper, out=x)
+                return BackendOutput(x=x)
+        output = self._cascade(problem)
+        if box is not None and output.failed_level is None:
+            box.remember(output.x, problem)
+        return output
+
+    def _cascade(self, problem: Problem) -> BackendOutput:
+        """The general cascade: fast path per level, a level QP where bounds or rows bind."""
         n = problem.n
         hard = _HardSet(problem.lower, problem.upper)
         x0 = start_point(problem)
@@ -201,11 +237,14 @@ class ReducedCascadeBackend:
                 continue  # nothing left to choose: the level's value is already determined
             result = self._solve_level(index, level, x0, Z, hard)
             if isinstance(result, str):
+                x0 = np.clip(x0, problem.lower, problem.upper)  # within the feasibility tolerance
                 return BackendOutput(x=x0, failed_level=index, message=result)
             x0, Z = result
         x = self._min_norm(x0, Z, hard, len(problem.levels))
         if isinstance(x, str):
-            return BackendOutput(x=x0, failed_level=None, message=x)
+            return BackendOutput(
+                x=np.clip(x0, problem.lower, problem.upper), failed_level=None, message=x
+            )
         return BackendOutput(x=np.clip(x, problem.lower, problem.upper))
 
     # ---------------------------------------------------------------------------------------
@@ -214,7 +253,11 @@ class ReducedCascadeBackend:
         A, C = level.A, level.C
         M = A @ Z
         rhs = level.b - A @ x0
-        factor = _Factor(M, settings.rank_tol) if M.shape[0] and M.shape[1] else None
+        factor = (
+            _Factor(M, settings.rank_tol, _largest_row_norm(A))
+            if M.shape[0] and M.shape[1]
+            else None
+        )
         z = factor.min_norm_solution(rhs) if factor is not None else np.zeros(Z.shape[1])
         x = x0 + Z @ z
         tol = settings.freeze_tol

@@ -1,0 +1,361 @@
+"""The localizer process of the two-process mode.
+
+The node subscribes to the controller's configuration stream and to the simulator's truth,
+renders the stereo pair next to the localizer at its own rate (16 Hz by default) from the NEWEST
+truth, localizes it in the prior map, and publishes the estimate stamped with that truth's
+capture time (the controller's clock). Images are rendered here rather than published by the
+simulation side: a truth message is 300 bytes where a 320×240 stereo pair is 150 kB, so the
+75 Hz stream stays small, and the renderer's CPU time is spent in the localizer's process as a
+camera's would be on the robot's vision computer.
+
+``sensor="mocap"`` replaces the camera by a motion capture of the left ankle (noisy truth, no
+map, no rendering): the same transport, for fast tests and for the reference-level executor,
+which has no joint configuration (hence no camera).
+
+The node declares a zenoh liveliness token once its map is loaded; the controller waits for it
+before walking. It never crashes on a bad message: the subscriptions count and drop them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from localization.errors import LocalizationError
+from sot.errors import SotError
+from sot.fileio import write_bytes_atomically
+from sot.sensors import ConfigurationMessage, PoseEstimate, SensorPlugin
+from sotnav.transport.errors import TransportError
+from sotnav.transport.link import Outbox, Subscription, new_sender_id
+from sotnav.transport.schema import Envelope, MessageKind, TruthMessage
+from sotnav.transport.session import ZenohEndpoints
+from walking.errors import WalkingError
+
+SENSORS = ("vision", "mocap")
+#: What a frame may raise without stopping the node (counted as ``sensor_errors``).
+SENSOR_ERRORS = (TransportError, LocalizationError, WalkingError, SotError, ValueError)
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+@dataclass
+class LocalizerCounters:
+    """What the localizer node did.
+
+    Attributes:
+        frames: Frames processed (rendered and localized, or measured).
+        estimates_posted: Estimates handed to the publisher.
+        dropouts: Frames that gave no estimate.
+        skipped_no_truth: Rate ticks without a new truth message.
+        stale_configurations: Frames localized with a configuration older than the truth.
+        sensor_errors: Frames whose sensor raised (e.g. no camera truth); the first is logged.
+    """
+
+    frames: int = 0
+    estimates_posted: int = 0
+    dropouts: int = 0
+    skipped_no_truth: int = 0
+    stale_configurations: int = 0
+    sensor_errors: int = 0
+
+
+class LocalizerNode:
+    """Subscribes to configuration and truth, runs a sensor at its rate, publishes estimates.
+
+    Args:
+        session: An open zenoh session.
+        endpoints: Topics.
+        sensor_factory: Builds the sensor plugin from ``truth(frame)`` (newest truth of a frame);
+            e.g. a :class:`sotnav.experiments.vision_sensor.VisionSensor`.
+        rate_hz: Processing rate [Hz].
+        log: Where the node reports.
+    """
+
+    def __init__(
+        self,
+        session,
+        endpoints: ZenohEndpoints,
+        sensor_factory: Callable[[Callable[[str], np.ndarray]], SensorPlugin],
+        rate_hz: float = 16.0,
+        log: Callable[[str], None] = _stderr,
+    ) -> None:
+        if not np.isfinite(rate_hz) or rate_hz <= 0:
+            raise TransportError(f"localizer rate_hz={rate_hz} must be finite and > 0 [Hz]")
+        self.session = session
+        self.endpoints = endpoints
+        self.rate_hz = float(rate_hz)
+        self.say = log
+        self.counters = LocalizerCounters()
+        self.localization_errors_m: list[float] = []
+        self._lock = threading.Lock()
+        self._truth: TruthMessage | None = None
+        self._configurations: dict[float, ConfigurationMessage] = {}
+        self._latest_configuration: ConfigurationMessage | None = None
+        self._current: TruthMessage | None = None
+        self.sensor = sensor_factory(self._truth_of)
+        self._out = Outbox(session, endpoints.estimate_key, new_sender_id(), log=log)
+        self.configurations = Subscription(
+            session,
+            endpoints.configuration_key,
+            MessageKind.CONFIGURATION,
+            self._on_configuration,
+            log,
+        )
+        self.truths = Subscription(
+            session, endpoints.truth_key, MessageKind.TRUTH, self._on_truth, log
+        )
+        self._token = None
+
+    def _on_configuration(self, envelope: Envelope) -> None:
+        message = envelope.message
+        if not isinstance(message, ConfigurationMessage):
+            return
+        with self._lock:
+            self._latest_configuration = message
+            self._configurations[message.stamp_s] = message
+            if len(self._configurations) > 64:
+                self._configurations.pop(next(iter(self._configurations)))
+
+    def _on_truth(self, envelope: Envelope) -> None:
+        message = envelope.message
+        if not isinstance(message, TruthMessage):
+            return
+        with self._lock:
+            if self._truth is None or message.stamp_s > self._truth.stamp_s:
+                self._truth = message
+            elif message.stamp_s < self._truth.stamp_s - 1.0:
+                self._truth = message  # the controller restarted: its clock went back
+
+    def _truth_of(self, frame: str) -> np.ndarray:
+        current = self._current
+        if current is None or frame not in current.transforms:
+            raise TransportError(
+                f"no truth of frame {frame!r} in the current frame's truth message; the "
+                "controller publishes 'camera' only with the full-stack executor (use "
+                "--sensor mocap with --reference-executor)"
+            )
+        return current.transforms[frame]
+
+    def ready(self) -> None:
+        """Declare the liveliness token: the controller may start walking."""
+        self._token = self.session.liveliness().declare_token(self.endpoints.alive_key)
+        self.say(f"localizer: ready on {self.endpoints.prefix} (connect {self.endpoints.connect})")
+
+    def step(self) -> PoseEstimate | None:
+        """Process the newest truth once (None when there is no new one, or a dropout)."""
+        with self._lock:
+            truth = self._truth
+            configuration = None
+            if truth is not None:
+                configuration = self._configurations.get(truth.stamp_s)
+                if configuration is None:
+                    configuration = self._latest_configuration
+        if truth is None or (self._current is not None and truth is self._current):
+            self.counters.skipped_no_truth += 1
+            return None
+        self._current = truth
+        if configuration is not None:
+            if configuration.stamp_s != truth.stamp_s:
+                self.counters.stale_configurations += 1
+            self.sensor.on_configuration(configuration)
+        start = time.perf_counter()
+        try:
+            estimate = self.sensor.capture(truth.stamp_s)
+        except SENSOR_ERRORS as error:
+            self.counters.sensor_errors += 1
+            if self.counters.sensor_errors == 1:
+                self.say(f"localizer: frame at {truth.stamp_s:.3f} s failed: {error}")
+            return None
+        elapsed = time.perf_counter() - start
+        self.counters.frames += 1
+        if estimate is None:
+            self.counters.dropouts += 1
+            return None
+        info = dict(estimate.info)
+        info.setdefault("compute_s", elapsed)
+        render = getattr(self.sensor, "log", None)
+        if render is not None and getattr(render, "render_s", None):
+            info["render_s"] = float(render.render_s[-1])
+        true = truth.transforms.get(estimate.frame)
+        if true is not None and estimate.usable:
+            error = float(np.linalg.norm(estimate.transform_frame_to_world[:2, 3] - true[:2, 3]))
+            self.localization_errors_m.append(error)
+        estimate = PoseEstimate(
+            estimate.source,
+            estimate.frame,
+            estimate.capture_time_s,
+            elapsed,
+            estimate.transform_frame_to_world,
+            estimate.covariance,
+            estimate.status,
+            info,
+        )
+        self._out.post(estimate)
+        self.counters.estimates_posted += 1
+        return estimate
+
+    def run(self, stop: threading.Event, max_runtime_s: float | None = None) -> None:
+        """Process at ``rate_hz`` on the wall clock until ``stop`` is set (or the runtime ends)."""
+        period = 1.0 / self.rate_hz
+        start = time.monotonic()
+        next_tick = start
+        while not stop.is_set():
+            if max_runtime_s is not None and time.monotonic() - start > max_runtime_s:
+                self.say(f"localizer: --max-runtime-s {max_runtime_s:g} reached, stopping")
+                return
+            self.step()
+            next_tick += period
+            delay = next_tick - time.monotonic()
+            if delay > 0:
+                stop.wait(delay)
+            else:
+                next_tick = time.monotonic()  # too slow for the rate: run back to back
+
+    def stats(self) -> dict[str, Any]:
+        """Counters of the node (JSON-ready)."""
+        errors = np.asarray(self.localization_errors_m)
+        return {
+            "localizer": vars(self.counters).copy(),
+            "estimate_publisher": vars(self._out.counters).copy(),
+            "configuration_subscription": self.configurations.counters.as_dict(),
+            "truth_subscription": self.truths.counters.as_dict(),
+            "localization_error_m": {
+                "mean": float(errors.mean()) if errors.size else None,
+                "max": float(errors.max()) if errors.size else None,
+            },
+        }
+
+    def close(self) -> None:
+        """Undeclare the token, flush the publisher, close the subscriptions."""
+        if self._token is not None:
+            with contextlib.suppress(Exception):
+                self._token.undeclare()
+        self._out.flush(0.5)
+        self._out.close()
+        self.configurations.close()
+        self.truths.close()
+
+
+def vision_sensor_factory(
+    quick: bool, seed: int, rate_hz: float, log: Callable[[str], None] = _stderr
+) -> Callable[[Callable[[str], np.ndarray]], SensorPlugin]:
+    """Builds the head-camera localizer of the paper's experiment (map from the cache)."""
+    from localization.localizer import StereoLocalizer
+    from localization.presets import indoor_params
+    from robots import load_robot
+    from sotnav.experiments.head_cameras import HeadCameras
+    from sotnav.experiments.mapping_run import load_or_build_room_map
+    from sotnav.experiments.paper import DemoParameters
+    from sotnav.experiments.vision_sensor import VisionSensor
+    from sotnav.world import WorldRenderer, load_world
+
+    params = DemoParameters.quick() if quick else DemoParameters()
+    world = load_world(params.world)
+    room_map = load_or_build_room_map(world, params.mapping_run, None, None, log)
+    cameras = HeadCameras(load_robot("hrp2"))
+    renderer = WorldRenderer(world, cameras.camera)
+    _, localizer_params = indoor_params(params.localizer_features, params.pose_mode)
+
+    def build(truth: Callable[[str], np.ndarray]) -> SensorPlugin:
+        localizer = StereoLocalizer(room_map.prior_map, localizer_params, cameras.stereo)
+        return VisionSensor(
+            localizer, renderer, cameras, lambda _t: truth("camera"), rate_hz, None, "vision"
+        )
+
+    return build
+
+
+def mocap_sensor_factory(seed: int) -> Callable[[Callable[[str], np.ndarray]], SensorPlugin]:
+    """A motion capture of the left ankle (the paper's mocap characteristics, no dropouts)."""
+    from walking.mocap import MocapParameters, MotionCapturePlugin
+
+    parameters = MocapParameters(dropout_probability=0.0)
+
+    def build(truth: Callable[[str], np.ndarray]) -> SensorPlugin:
+        return MotionCapturePlugin(lambda _t: truth("left_ankle"), "left_ankle", parameters, seed)
+
+    return build
+
+
+def run_localizer_node(
+    endpoints: ZenohEndpoints,
+    sensor: str = "vision",
+    quick: bool = False,
+    seed: int = 0,
+    rate_hz: float = 16.0,
+    stats_path: Path | None = None,
+    max_runtime_s: float | None = None,
+    parent_pid: int | None = None,
+    log: Callable[[str], None] = _stderr,
+) -> dict[str, Any]:
+    """``sotnav node localizer``: run until SIGINT/SIGTERM, the runtime, or the parent's exit.
+
+    Returns:
+        The node's stats (also written to ``stats_path`` as JSON when given).
+
+    Raises:
+        TransportError: Unknown sensor, or the session cannot be opened.
+    """
+    if sensor not in SENSORS:
+        raise TransportError(f"unknown sensor {sensor!r}; valid: {', '.join(SENSORS)}")
+    factory = (
+        vision_sensor_factory(quick, seed, rate_hz, log)
+        if sensor == "vision"
+        else mocap_sensor_factory(seed)
+    )
+    stop = threading.Event()
+
+    def on_signal(signum, _frame) -> None:
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    if parent_pid is not None:
+
+        def watch_parent() -> None:
+            while not stop.wait(0.5):
+                try:
+                    os.kill(parent_pid, 0)
+                except OSError:
+                    log(f"localizer: parent process {parent_pid} is gone, stopping")
+                    stop.set()
+
+        threading.Thread(target=watch_parent, name="parent watch", daemon=True).start()
+    session = endpoints.open()
+    node = None
+    try:
+        node = LocalizerNode(session, endpoints, factory, rate_hz, log)
+        node.ready()
+        node.run(stop, max_runtime_s)
+        stats = node.stats()
+    finally:
+        if node is not None:
+            node.close()
+        session.close()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    text = json.dumps(stats, indent=2)
+    if stats_path is not None:
+        stats_path.parent.mkdir(parents=True, exist_ok=True)
+        write_bytes_atomically(stats_path, (text + "\n").encode())
+    counters = stats["localizer"]
+    config = stats["configuration_subscription"]
+    log(
+        f"localizer: {counters['frames']} frames, {counters['estimates_posted']} estimates "
+        f"published; configurations received {config['accepted']}, lost {config['lost']}, "
+        f"rejected {config['rejected_malformed']} malformed / {config['rejected_version']} "
+        "wrong version"
+    )
+    return stats

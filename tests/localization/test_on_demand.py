@@ -1,0 +1,229 @@
+"""The localizer's fast paths: on-demand frames, sparse first pass, LM normal equations, RANSAC."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from loc_helpers import textured_image
+
+from localization.camera import RectifiedStereo
+from localization.descriptor import DescriptorParams, describe, haar_integral
+from localization.errors import ParameterError
+from localization.features import FeatureParams, build_pyramid, detect_corners
+from localization.frame import FrontendParams, extract_frame
+from localization.localizer import LocalizerParams
+from localization.matching import MatchParams
+from localization.pose import (
+    RANSAC_CHUNK,
+    PoseParams,
+    _hypothesis_chunks,
+    _select_hypothesis,
+    estimate_pose,
+)
+from localization.pose_refinement import (
+    _apply,
+    _evaluate,
+    _normal_equations,
+    _planar_mapping,
+    plane_basis,
+)
+from localization.se3 import make_transform, rotation_from_vector, transform_points
+from localization.stereo import StereoParams
+
+STEREO = RectifiedStereo(200.0, 200.0, 160.0, 60.0, 0.2, 320, 120)
+FEATURES = FeatureParams(num_levels=2, max_features=300, border_px=10)
+
+
+def _pair(seed: int, disparity_px: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    left = textured_image(seed, (120, 320))
+    right = np.empty_like(left)
+    right[:, : 320 - disparity_px] = left[:, disparity_px:]
+    right[:, 320 - disparity_px :] = left[:, -1:]
+    return left, right
+
+
+def _frontends(method: str, subpixel_on_demand: bool = False) -> tuple[FrontendParams, ...]:
+    eager = FrontendParams(features=FEATURES, stereo=StereoParams(method=method))
+    lazy = dataclasses.replace(eager, on_demand=True, subpixel_on_demand=subpixel_on_demand)
+    return eager, lazy
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_on_demand_depth_equals_the_eager_depth_of_the_asked_features(seed):
+    left, right = _pair(seed)
+    eager_params, lazy_params = _frontends("epipolar")
+    eager = extract_frame(left, right, STEREO, eager_params)
+    lazy = extract_frame(left, right, STEREO, lazy_params)
+    np.testing.assert_array_equal(lazy.uv, eager.uv)
+    np.testing.assert_array_equal(lazy.descriptors, eager.descriptors)
+    assert not lazy.has_depth.any()
+    asked = np.arange(0, len(lazy), 3)
+    lazy.compute_depth(asked)
+    others = np.setdiff1d(np.arange(len(lazy)), asked)
+    np.testing.assert_array_equal(lazy.disparity[asked], eager.disparity[asked])
+    np.testing.assert_allclose(lazy.points_camera[asked], eager.points_camera[asked])
+    assert not lazy.has_depth[others].any() and np.all(lazy.points_camera[others] == 0)
+    assert lazy.has_depth[asked].mean() > 0.5
+    lazy.compute_depth()  # the rest, once
+    np.testing.assert_array_equal(lazy.has_depth, eager.has_depth)
+    np.testing.assert_allclose(lazy.points_camera, eager.points_camera)
+    assert lazy.timings_s["depth_s"] > 0
+
+
+def test_on_demand_block_matching_computes_every_depth_at_once():
+    left, right = _pair(2)
+    eager_params, lazy_params = _frontends("block_matching")
+    eager = extract_frame(left, right, STEREO, eager_params)
+    lazy = extract_frame(left, right, STEREO, lazy_params)
+    lazy.compute_depth(np.array([0]))
+    np.testing.assert_array_equal(lazy.has_depth, eager.has_depth)
+    np.testing.assert_array_equal(lazy.disparity, eager.disparity)
+
+
+def test_deferred_subpixel_refinement_matches_the_eager_one_and_runs_once():
+    left, right = _pair(3)
+    eager_params, lazy_params = _frontends("epipolar", subpixel_on_demand=True)
+    eager = extract_frame(left, right, STEREO, eager_params)
+    lazy = extract_frame(left, right, STEREO, lazy_params)
+    unrefined = dataclasses.replace(FEATURES, subpixel=False)
+    integer = extract_frame(
+        left, right, STEREO, dataclasses.replace(eager_params, features=unrefined)
+    )
+    np.testing.assert_array_equal(lazy.uv, integer.uv)  # not refined yet
+    level0 = np.flatnonzero(lazy.level == 0)
+    lazy.refine_subpixel(level0)
+    assert np.abs(lazy.uv - integer.uv).max() > 0.05
+    # every corner the eager frame kept (it drops those refined out of the border) is there
+    eager0 = eager.uv[eager.level == 0]
+    distance = np.linalg.norm(eager0[:, None] - lazy.uv[None, level0], axis=2).min(axis=1)
+    assert np.all(distance < 1e-4)
+    refined = lazy.uv.copy()
+    lazy.refine_subpixel(level0)  # a second call is a no-op (it would move the corners again)
+    np.testing.assert_array_equal(lazy.uv, refined)
+    assert lazy.timings_s["subpixel_s"] > 0
+
+
+def test_fast_path_parameters_are_validated():
+    with pytest.raises(ParameterError, match="depth_samples"):
+        FrontendParams(depth_samples=2)
+    with pytest.raises(ParameterError, match="first_pass_points"):
+        MatchParams(first_pass_points=-1)
+    with pytest.raises(ParameterError, match="vo_landmarks"):
+        LocalizerParams(vo_landmarks=-1)
+    with pytest.raises(ParameterError, match="first_pass_refinements"):
+        PoseParams(first_pass_refinements=0)
+    points = np.ones((20, 3))
+    with pytest.raises(ParameterError, match="max_refinements"):
+        estimate_pose(
+            points, np.ones((20, 2)), points, np.ones(20, bool), STEREO, PoseParams(), None, 0
+        )
+
+
+def test_descriptor_equals_direct_sums_of_the_haar_responses():
+    image = textured_image(5, (120, 160))
+    pyramid = build_pyramid(image, 2)
+    corners = detect_corners(pyramid, FeatureParams(num_levels=2, max_features=80, border_px=12))
+    params = DescriptorParams()
+    integrals = [haar_integral(level, params.haar_px) for level in pyramid]
+    got = describe(integrals, corners.uv_level, corners.level, params)
+    kernel = np.ones((2, 2), np.float32)
+    kernel[:, :1] = -1.0
+    for index in range(len(got)):
+        level_image = pyramid[corners.level[index]].astype(np.float32)
+        dx = cv2.filter2D(level_image, cv2.CV_32F, kernel, borderType=cv2.BORDER_REPLICATE)
+        dy = cv2.filter2D(level_image, cv2.CV_32F, kernel.T, borderType=cv2.BORDER_REPLICATE)
+        u, v = np.rint(corners.uv_level[index]).astype(int)
+        expected = []
+        for row in (v - 8, v):
+            for col in (u - 8, u):
+                box = (slice(row, row + 8), slice(col, col + 8))
+                expected += [
+                    dx[box].sum(),
+                    dy[box].sum(),
+                    np.abs(dx[box]).sum(),
+                    np.abs(dy[box]).sum(),
+                ]
+        expected = np.array(expected) / np.linalg.norm(expected)
+        np.testing.assert_allclose(got[index], expected, atol=1e-5)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), mode=st.sampled_from(["6dof", "3dof"]))
+def test_normal_equations_match_a_numerical_jacobian(seed, mode):
+    rng = np.random.default_rng(seed)
+    transform = make_transform(rotation_from_vector(rng.normal(0, 0.5, 3)), rng.normal(0, 1, 3))
+    points_camera = np.c_[rng.uniform(-2, 2, (30, 2)), rng.uniform(1, 8, 30)]
+    points_world = transform_points(transform, points_camera)
+    uv = STEREO.project(points_camera) + rng.normal(0, 2.0, (30, 2))
+    focal = np.array([[STEREO.fx], [STEREO.fy]])
+    offset = np.array([[STEREO.cx], [STEREO.cy]]) - uv.T
+    world_t = np.ascontiguousarray(points_world.T)
+    up = basis = mapping = None
+    if mode == "3dof":
+        up = np.array([0.0, 0.0, 1.0])
+        basis = plane_basis(up)
+        mapping = _planar_mapping(transform, up, basis)
+    points, residual, weights, _ = _evaluate(transform, world_t, focal, offset, 1.0)
+    normal, gradient = _normal_equations(points, residual, weights, focal, mapping)
+    dof = normal.shape[0]
+    numerical = np.empty((2 * 30, dof))
+    for column in range(dof):
+        step = np.zeros(dof)
+        step[column] = 1e-6
+        plus = _evaluate(_apply(transform, step, up, basis), world_t, focal, offset, 1.0)[1]
+        minus = _evaluate(_apply(transform, -step, up, basis), world_t, focal, offset, 1.0)[1]
+        numerical[:, column] = (plus - minus).reshape(-1) / 2e-6
+    weighted = numerical * np.tile(weights, 2)[:, None]
+    scale = np.abs(normal).max()
+    np.testing.assert_allclose(normal, weighted.T @ numerical, atol=1e-5 * scale)
+    np.testing.assert_allclose(
+        gradient, weighted.T @ residual.reshape(-1), atol=1e-5 * np.abs(gradient).max() + 1e-9
+    )
+
+
+def _correspondences(seed: int, inlier_fraction: float, count: int = 200):
+    rng = np.random.default_rng(seed)
+    truth = make_transform(rotation_from_vector(np.array([0.1, 0.2, -0.1])), np.array([1, 0, 2]))
+    camera = np.c_[rng.uniform(-2, 2, (count, 2)), rng.uniform(2, 8, count)]
+    world = transform_points(truth, camera)
+    uv = STEREO.project(camera)
+    outliers = rng.permutation(count)[: int((1 - inlier_fraction) * count)]
+    world[outliers] += rng.normal(0, 1.0, (len(outliers), 3))
+    return camera, world, uv
+
+
+@pytest.mark.parametrize(("inlier_fraction", "at_most"), [(1.0, RANSAC_CHUNK), (0.5, 64)])
+def test_ransac_computes_only_the_hypotheses_the_stopping_test_needs(inlier_fraction, at_most):
+    camera, world, uv = _correspondences(4, inlier_fraction)
+    params = PoseParams(ransac_hypotheses=64)
+    handed = []
+    chunks = _hypothesis_chunks(camera, world, params, None, np.random.default_rng(0))
+
+    def counting():
+        size = None
+        while True:
+            chunk = chunks.send(size) if handed else next(chunks)
+            handed.append(len(chunk[0]))
+            size = yield chunk
+
+    best = _select_hypothesis(counting(), world, uv, np.ones(len(uv), bool), STEREO, params)
+    assert best is not None
+    assert handed[0] <= RANSAC_CHUNK and sum(handed) <= at_most
+    if inlier_fraction < 1.0:  # 0.5**3 needs ~35 hypotheses: more than one chunk, not all 64
+        assert len(handed) > 1 and sum(handed) < 64
+
+
+def test_on_demand_frame_keeps_its_own_images_when_the_caller_reuses_the_buffers():
+    left, right = _pair(6)
+    eager_params, lazy_params = _frontends("epipolar")
+    eager = extract_frame(left, right, STEREO, eager_params)
+    lazy = extract_frame(left, right, STEREO, lazy_params)
+    left[:] = 0  # e.g. a camera driver writing the next image into the same buffer
+    right[:] = 0
+    lazy.compute_depth()
+    np.testing.assert_array_equal(lazy.disparity, eager.disparity)
