@@ -26,8 +26,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 # Run as a script, this folder comes first on sys.path and bench/walking.py would shadow the
 # ``walking`` package: put the repository root there instead.
 _HERE = Path(__file__).resolve().parent
@@ -112,27 +110,15 @@ class VisionBench:
 
     def run(self, faults: FaultParameters | None, seed: int):
         """One vision walk (full IK); returns the result and the vision log."""
-        from localization.localizer import StereoLocalizer
-        from sotnav.experiments.vision_sensor import VisionSensor
-        from walking.whole_body import WalkingStack
-
         exp = self.experiment
-        params = exp.params
-        stack = WalkingStack(exp.robot, gaze_point_world=np.asarray(params.walk.gaze_point_world))
         sim = ClosedLoopSimulation(
-            exp.walk.trajectory, StackExecutor(stack), params.drift, ClosedLoopParameters(), seed
+            exp.walk.trajectory,
+            StackExecutor(exp.walking_stack()),
+            exp.params.drift,
+            ClosedLoopParameters(),
+            seed,
         )
-        localizer = StereoLocalizer(
-            exp.room_map.prior_map, exp.localizer_params, exp.cameras.stereo
-        )
-        sensor = VisionSensor(
-            localizer,
-            exp.renderer,
-            exp.cameras,
-            lambda t: sim.true_transform("camera", t),
-            params.localizer_rate_hz,
-            params.latency_budget_s,
-        )
+        sensor = exp.vision_sensor(sim)
         sim.attach(sensor if faults is None else inject_faults(sensor, faults, seed))
         return sim.run(), sensor.log
 

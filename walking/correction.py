@@ -78,13 +78,14 @@ class CorrectionParameters:
         bias_window_landings: "drift_aware": the drift-bias estimate is the mean of the measured
             landing drifts, then an exponential average over this many landings (>= 1).
         settle_tolerance_m: "drift_aware": a foot farther than this from its planned final pose
-            (x-y) after the last step is stepped again [m] (> 0). The default, 6 mm, sits
-            1.5 random slips (σ 4 mm per landing) inside the 1 cm goal.
+            (x-y) after the last step is stepped again [m] (> 0).
         settle_max_steps: "drift_aware": most corrective pairs of steps after the walk (0: no
-            settle). Each pair lands with two fresh random slips, so a few tries may be
-            needed: on the paper room's walk over 20 seeds with motion capture, (6 mm, 6 pairs)
-            ends at 0.39 cm mean / 0.58 cm max with 1.35 pairs on average, against 0.59 / 0.99 cm
-            for (10 mm, 2 pairs).
+            settle). Each pair lands with two fresh random slips that only a later estimate can
+            see, so more and finer pairs help only when estimates keep coming: over 20 seeds on
+            the paper room's walk, (6 mm, 6 pairs) ends at 0.39 cm mean / 0.58 cm max with motion
+            capture against 0.59 / 0.99 cm for these defaults (10 mm, 2 pairs), but with vision
+            (map-based estimates biased by the map near the shelf) 1.08 / 2.44 cm against
+            0.93 / 1.57 cm, and one fault case of bench/faults.py above 2 cm against none.
         settle_min_zmp_margin_m: "drift_aware": a corrective step is walked only if the ZMP of
             its pattern stays this far inside the support polygon [m] (>= 0).
     """
@@ -96,8 +97,8 @@ class CorrectionParameters:
     mode: str = "drift_aware"
     correction_delay_s: float = 0.1
     bias_window_landings: int = 20
-    settle_tolerance_m: float = 0.006
-    settle_max_steps: int = 6
+    settle_tolerance_m: float = 0.01
+    settle_max_steps: int = 2
     settle_min_zmp_margin_m: float = 0.01
 
     def __post_init__(self) -> None:

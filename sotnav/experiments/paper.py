@@ -225,30 +225,36 @@ class PaperExperiment:
         self.target = world.target("shelf_top")
         _, self.localizer_params = indoor_params(params.localizer_features, params.pose_mode)
 
-    def _stack(self) -> WalkingStack:
+    def walking_stack(self) -> WalkingStack:
+        """A fresh walking stack of the robot, its gaze on the walk's gaze point."""
         return WalkingStack(
             self.robot, gaze_point_world=np.asarray(self.params.walk.gaze_point_world)
         )
 
+    def vision_sensor(self, sim: ClosedLoopSimulation) -> VisionSensor:
+        """The vision plugin of ``sim``: renders its true head cameras, localizes in the map."""
+        params = self.params
+        localizer = StereoLocalizer(
+            self.room_map.prior_map, self.localizer_params, self.cameras.stereo
+        )
+        return VisionSensor(
+            localizer,
+            self.renderer,
+            self.cameras,
+            lambda t: sim.true_transform("camera", t),
+            params.localizer_rate_hz,
+            params.latency_budget_s,
+        )
+
     def _simulate(self, name: str, seed: int, full_ik: bool):
         params = self.params
-        stack = self._stack()
+        stack = self.walking_stack()
         executor = _TimedExecutor(stack) if full_ik else ReferenceExecutor()
         loop = ClosedLoopParameters(correct=name != "open_loop")
         sim = ClosedLoopSimulation(self.walk.trajectory, executor, params.drift, loop, seed)
         sensor = None
         if name == "vision":
-            localizer = StereoLocalizer(
-                self.room_map.prior_map, self.localizer_params, self.cameras.stereo
-            )
-            sensor = VisionSensor(
-                localizer,
-                self.renderer,
-                self.cameras,
-                lambda t: sim.true_transform("camera", t),
-                params.localizer_rate_hz,
-                params.latency_budget_s,
-            )
+            sensor = self.vision_sensor(sim)
             sim.attach(sensor)
         elif name == "mocap":
             frame = "camera" if full_ik else "left_ankle"

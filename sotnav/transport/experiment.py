@@ -109,7 +109,7 @@ class ZenohPaperExperiment(PaperExperiment):
         """The closed-loop walk with the remote localizer; same returns as ``_simulate``."""
         params = self.params
         link = self.link
-        stack = self._stack()
+        stack = self.walking_stack()
         inner = _TimedExecutor(stack) if full_ik else ReferenceExecutor()
         dt = self.walk.trajectory.parameters.dt_s
         executor = WallClockExecutor(inner, dt, link.real_time_factor)

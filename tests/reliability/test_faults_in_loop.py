@@ -435,32 +435,21 @@ def test_combined_faults_through_the_full_ik_with_camera_mocap(hrp2):
 def test_combined_faults_with_the_vision_localizer(used):
     """The paper's experiment (2 m, full IK, head cameras localized in the SLAM map) under
     every fault at once, the windows from 8 s (about 20 s; the first run builds the map)."""
-    from localization.localizer import StereoLocalizer
     from sotnav.experiments.mapping_run import load_or_build_room_map
     from sotnav.experiments.paper import DemoParameters, PaperExperiment
-    from sotnav.experiments.vision_sensor import VisionSensor
     from sotnav.world import load_world
 
     params = DemoParameters()
     world = load_world(params.world)
     experiment = PaperExperiment(world, load_or_build_room_map(world, params.mapping_run), params)
-    stack = WalkingStack(
-        experiment.robot, gaze_point_world=np.asarray(params.walk.gaze_point_world)
-    )
     sim = ClosedLoopSimulation(
-        experiment.walk.trajectory, StackExecutor(stack), params.drift, ClosedLoopParameters(), 0
+        experiment.walk.trajectory,
+        StackExecutor(experiment.walking_stack()),
+        params.drift,
+        ClosedLoopParameters(),
+        0,
     )
-    localizer = StereoLocalizer(
-        experiment.room_map.prior_map, experiment.localizer_params, experiment.cameras.stereo
-    )
-    sensor = VisionSensor(
-        localizer,
-        experiment.renderer,
-        experiment.cameras,
-        lambda t: sim.true_transform("camera", t),
-        params.localizer_rate_hz,
-        params.latency_budget_s,
-    )
+    sensor = experiment.vision_sensor(sim)
     plugin = inject_faults(sensor, standard_faults(8.0)["combined"], seed=0)
     sim.attach(plugin)
     result = sim.run()

@@ -32,7 +32,7 @@ def _in_process(correct: bool) -> float:
 
     sim = ClosedLoopSimulation(
         experiment.walk.trajectory,
-        StackExecutor(experiment._stack()),
+        StackExecutor(experiment.walking_stack()),
         params.drift,
         ClosedLoopParameters(correct=correct),
         SEED,
