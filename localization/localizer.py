@@ -254,8 +254,11 @@ class StereoLocalizer:
         Raises:
             ImageError: If an image is missing or the two differ in size.
             CalibrationError: If the image size does not match the calibration.
+            ParameterError: If ``predicted_pose`` is not a finite rigid (4, 4) transform.
         """
         start = time.perf_counter()
+        if predicted_pose is not None:
+            predicted_pose = _checked_pose(predicted_pose, "StereoLocalizer.localize")
         left, right = self.stereo.check_images(left, right)
         frame = extract_frame(left, right, self.stereo, self.params.frontend)
         tree = cKDTree(frame.uv) if len(frame) else cKDTree(np.zeros((0, 2)))
@@ -363,3 +366,29 @@ class StereoLocalizer:
             timings,
             reason,
         )
+
+
+def _checked_pose(pose: object, where: str) -> np.ndarray:
+    """``pose`` as a finite rigid (4, 4) ``world_M_camera``; a clear error otherwise."""
+    array = np.asarray(pose, dtype=float)
+    if array.shape != (4, 4):
+        raise ParameterError(
+            f"{where}: predicted_pose has shape {array.shape}, expected (4, 4) world_M_camera; "
+            "pass a homogeneous transform, or None for the constant-velocity prediction"
+        )
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(
+            f"{where}: predicted_pose holds NaN or inf; pass a finite transform, or None for the "
+            "constant-velocity prediction"
+        )
+    rotation = array[:3, :3]
+    if (
+        not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6)
+        or np.linalg.det(rotation) <= 0
+        or not np.allclose(array[3], [0.0, 0.0, 0.0, 1.0])
+    ):
+        raise ParameterError(
+            f"{where}: predicted_pose is not a rigid transform (rotation not orthonormal or last "
+            "row not [0, 0, 0, 1]); re-orthonormalize it or pass None"
+        )
+    return array

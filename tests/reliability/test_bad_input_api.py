@@ -709,6 +709,25 @@ LOCALIZATION_CASES: tuple[Case, ...] = (
         ImageError,
         ("right image", "2-D"),
     ),
+    # the caller's pose prediction: wrong shape, NaN, not rigid
+    Case(
+        "localizer-prediction-3x3",
+        lambda c: localizer().localize(IMAGE, IMAGE, np.eye(3)),
+        LocalizationParameterError,
+        ("predicted_pose", "(3, 3)", "expected (4, 4)", "or None"),
+    ),
+    Case(
+        "localizer-prediction-nan",
+        lambda c: localizer().localize(IMAGE, IMAGE, np.full((4, 4), NAN)),
+        LocalizationParameterError,
+        ("predicted_pose", "NaN", "finite transform"),
+    ),
+    Case(
+        "localizer-prediction-not-rigid",
+        lambda c: localizer().localize(IMAGE, IMAGE, 2.0 * np.eye(4)),
+        LocalizationParameterError,
+        ("predicted_pose", "not a rigid transform", "re-orthonormalize"),
+    ),
     # map files: empty, corrupt, truncated, other version, missing, folder, not a path
     Case(
         "map-empty-file",
