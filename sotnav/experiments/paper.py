@@ -269,6 +269,31 @@ class PaperExperiment:
         ticks = np.asarray(executor.tick_s) if full_ik else np.zeros(0)
         return result, sensor, wall, ticks, stack
 
+    def release_at_goal(
+        self,
+        name: str,
+        result: ClosedLoopResult,
+        stack: WalkingStack,
+        wall_s: float,
+        tick_s: np.ndarray,
+    ) -> RunOutcome:
+        """Place the hand over the shelf as the controller believes it, and release the ball.
+
+        The hand target is mapped by the controller's belief of its drift (its final references
+        against the plan); the ball is released where the hand truly is, reached or not (an
+        unreachable target is reported by ``placement.reachable``).
+        """
+        q_end = final_configuration(result, stack)
+        belief = believed_transform_odom_to_world(
+            self.walk.trajectory.left_ankle[-1], result.final_references.left_ankle[-1]
+        )
+        ball_target = hand_target_odom(self.target, self.params.ball, belief)
+        placement = place_hand(self.robot, q_end, ball_target, self.params.ball)
+        release = release_ball(
+            self.target, placement.gripper_odom_m, result.transform_odom_to_world[-1]
+        )
+        return RunOutcome(name, result, placement, release, wall_s, tick_s)
+
     def run_seed(self, seed: int, progress: Callable[[str], None] | None = None) -> SeedOutcome:
         """The three runs of one seed (same drift draws), each ending with the ball release."""
         runs: dict[str, RunOutcome] = {}
@@ -278,18 +303,7 @@ class PaperExperiment:
             result, sensor, wall, ticks, stack = self._simulate(name, seed, full_ik)
             if sensor is not None:
                 vision_log, over_budget = sensor.log, sensor.over_budget
-            q_end = final_configuration(result, stack)
-            belief = believed_transform_odom_to_world(
-                self.walk.trajectory.left_ankle[-1], result.final_references.left_ankle[-1]
-            )
-            ball_target = hand_target_odom(self.target, self.params.ball, belief)
-            placement = place_hand(self.robot, q_end, ball_target, self.params.ball)
-            # released where the hand truly is, reached or not (an unreachable target is
-            # reported by placement.reachable)
-            release = release_ball(
-                self.target, placement.gripper_odom_m, result.transform_odom_to_world[-1]
-            )
-            runs[name] = RunOutcome(name, result, placement, release, wall, ticks)
+            runs[name] = self.release_at_goal(name, result, stack, wall, ticks)
             if progress is not None:
                 progress(name)
         return SeedOutcome(seed, runs, vision_log, over_budget)

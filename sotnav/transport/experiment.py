@@ -26,7 +26,6 @@ from sotnav.experiments.paper import (
     PaperExperiment,
     RunOutcome,
     _TimedExecutor,
-    final_configuration,
 )
 from sotnav.transport.controller import RemoteSensorBridge, WallClockExecutor
 from sotnav.transport.errors import LinkTimeoutError, TransportError
@@ -158,24 +157,8 @@ class ZenohPaperExperiment(PaperExperiment):
 
     def run_remote(self, seed: int, full_ik: bool = True) -> RunOutcome:
         """The remote run alone, with the ball release at the goal (``sotnav node controller``)."""
-        from sotnav.experiments.ball import (
-            believed_transform_odom_to_world,
-            hand_target_odom,
-            place_hand,
-            release_ball,
-        )
-
         result, _, wall, ticks, stack = self.simulate_remote(seed, full_ik)
-        q_end = final_configuration(result, stack)
-        belief = believed_transform_odom_to_world(
-            self.walk.trajectory.left_ankle[-1], result.final_references.left_ankle[-1]
-        )
-        target = hand_target_odom(self.target, self.params.ball, belief)
-        placement = place_hand(self.robot, q_end, target, self.params.ball)
-        release = release_ball(
-            self.target, placement.gripper_odom_m, result.transform_odom_to_world[-1]
-        )
-        return RunOutcome("vision", result, placement, release, wall, ticks)
+        return self.release_at_goal("vision", result, stack, wall, ticks)
 
 
 def localizer_command(
