@@ -18,7 +18,6 @@ off by their weights. The stack can be edited at run time with :meth:`push`, :me
 from __future__ import annotations
 
 import math
-import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -51,12 +50,63 @@ class TaskSlot:
     equality: bool
 
 
+class _LevelViews(Sequence):
+    """The levels of an equality-only stack as :class:`~sot.hqp.Level` views of its row
+    buffers, made on first access (a read-only sequence: the solver's hot path never needs
+    them, a user reading ``problem.levels`` gets them)."""
+
+    def __init__(
+        self, A: np.ndarray, b: np.ndarray, offsets: tuple[int, ...], names: tuple[str, ...]
+    ) -> None:
+        self._arrays = (A, b, offsets, names)
+        self._levels: tuple[Level, ...] | None = None
+
+    def materialize(self) -> tuple[Level, ...]:
+        """The levels (made once)."""
+        if self._levels is None:
+            A, b, offsets, names = self._arrays
+            C = np.zeros((0, A.shape[1]))
+            bounds = np.zeros(0)
+            for array in (C, bounds):
+                array.setflags(write=False)
+            self._levels = tuple(
+                Level.from_checked(
+                    A[offsets[k] : offsets[k + 1]],
+                    b[offsets[k] : offsets[k + 1]],
+                    C,
+                    bounds,
+                    bounds,
+                    name=names[k],
+                )
+                for k in range(len(names))
+            )
+        return self._levels
+
+    @property
+    def offsets(self) -> tuple[int, ...]:
+        """Row offsets (K + 1,) of the levels in the buffers."""
+        return self._arrays[2]
+
+    def __len__(self) -> int:
+        return len(self._arrays[3])
+
+    def __getitem__(self, index):  # type: ignore[override]
+        return self.materialize()[index]
+
+    def __iter__(self):
+        return iter(self.materialize())
+
+    def __repr__(self) -> str:
+        return repr(list(self.materialize()))
+
+
 @dataclass(frozen=True)
 class StackProblem:
     """A hierarchical QP built from a stack at one configuration.
 
     Attributes:
-        levels: One :class:`~sot.hqp.Level` per priority level.
+        levels: One :class:`~sot.hqp.Level` per priority level (a read-only sequence; for a
+            stack of equality tasks only, views of ``stacked`` made on first access).
         lower: Hard lower bounds on v (nv,).
         upper: Hard upper bounds on v (nv,).
         slots: Where each task's rows sit.
@@ -64,15 +114,18 @@ class StackProblem:
         dt: Control period the problem was built for [s].
         stacked: Every level's equality rows (A (m, nv), b (m,)) in one buffer, the levels
             being views of it (handed to the solver to spare a copy), or ``None``.
+        well_scaled: Every squared row norm of ``stacked`` lies in [1e-6, 1e6] (no level needs
+            normalizing in the solver); False when not known.
     """
 
-    levels: list[Level]
+    levels: Sequence[Level]
     lower: np.ndarray
     upper: np.ndarray
     slots: list[TaskSlot]
     errors: dict[str, np.ndarray]
     dt: float
     stacked: tuple[np.ndarray, np.ndarray] | None = None
+    well_scaled: bool = False
 
 
 @dataclass(frozen=True)
@@ -106,6 +159,9 @@ class _Layout:
     levels: list[tuple[slice, slice, str]]  # equality rows, inequality rows, name
     n_eq: int
     n_in: int
+    # equality-only stack with no empty level: row offsets (K + 1,) and names of its levels
+    offsets: tuple[int, ...] | None
+    names: tuple[str, ...]
 
 
 class Stack:
@@ -142,7 +198,6 @@ class Stack:
         self.last: StackSolution | None = None
         # the last problem build() returned, and its levels (unit-weighted, checked)
         self._built: StackProblem | None = None
-        self._built_levels: tuple[Level, ...] = ()
         no_rows = (np.zeros((0, model.nv)), np.zeros(0))
         for array in no_rows:
             array.setflags(write=False)
@@ -257,7 +312,7 @@ class Stack:
             )
         with single_threaded():  # small matrices: BLAS threads only add latency (sot.blas)
             problem = self._build(q, dt)
-        self._built, self._built_levels = problem, tuple(problem.levels)
+        self._built = problem
         return problem
 
     def _build(self, q: np.ndarray, dt: float) -> StackProblem:
@@ -288,6 +343,28 @@ class Stack:
                 errors[task.name] = error
                 C_all[rows] = task.compute_jacobian(kinematics)
                 lo_all[rows], hi_all[rows] = task.velocity_bounds(error, dt)
+        if layout.offsets is not None:
+            # the squared row norms tell both finiteness (NaN or inf reach their max) and
+            # whether a level needs normalizing in the solver
+            squared = np.einsum("ij,ij->i", A_all, A_all)
+            largest = float(squared.max())
+            if not math.isfinite(largest + float(b_all.sum())):
+                raise NonFiniteError(
+                    "the task rows hold non-finite values (tasks: "
+                    + ", ".join(t.name for t in self.tasks)
+                    + "); check the targets and the configuration"
+                )
+            lower, upper = self._bounds(kinematics, dt)
+            return StackProblem(
+                _LevelViews(A_all, b_all, layout.offsets, layout.names),
+                lower,
+                upper,
+                layout.slots,
+                errors,
+                dt,
+                (A_all, b_all),
+                largest <= 1e6 and float(squared.min()) >= 1e-6,  # sot.hqp.problem's RANGE²
+            )
         # one finiteness check for all rows (NaN also fails it); bounds may be ±inf
         if not math.isfinite(A_all.sum() + b_all.sum()) or (
             layout.n_in
@@ -303,14 +380,14 @@ class Stack:
                 + "); check the targets and the configuration"
             )
         empty = self._no_rows  # levels without inequality rows share these (0, nv), (0,) views
-        levels = [
+        levels = tuple(
             Level.from_checked(
                 A_all[eq], b_all[eq], C_all[inq], lo_all[inq], hi_all[inq], name=name
             )
             if inq.stop > inq.start
             else Level.from_checked(A_all[eq], b_all[eq], empty[0], empty[1], empty[1], name=name)
             for eq, inq, name in layout.levels
-        ]
+        )
         lower, upper = self._bounds(kinematics, dt)
         return StackProblem(levels, lower, upper, layout.slots, errors, dt, (A_all, b_all))
 
@@ -391,21 +468,31 @@ class Stack:
                     )
             name = "+".join(t.name for t in level)
             level_rows.append((slice(eq_start, n_eq), slice(in_start, n_in), name))
-        self._cached_layout = _Layout(key, fills, slots, level_rows, n_eq, n_in)
+        names = tuple(name for _, _, name in level_rows)
+        equality_only = n_in == 0 and level_rows and all(r.stop > r.start for r, _, _ in level_rows)
+        offsets = (0, *(r.stop for r, _, _ in level_rows)) if equality_only else None
+        self._cached_layout = _Layout(key, fills, slots, level_rows, n_eq, n_in, offsets, names)
         return self._cached_layout
 
     def solve_problem(self, problem: StackProblem) -> StackSolution:
         """Solve a built problem with the stack's warm solver, checking the result."""
-        built = (  # a problem from build(), its levels untouched: no need to re-check them
-            problem is self._built
-            and len(problem.levels) == len(self._built_levels)
-            and all(map(operator.is_, problem.levels, self._built_levels))
-        )
-        if built or all(
+        # the problem build() returned last (frozen, its levels a read-only sequence): its rows
+        # were checked there, no need to re-check them
+        built = problem is self._built
+        if built and isinstance(problem.levels, _LevelViews):
+            hqp = self.solver.solve_stacked(
+                *problem.stacked,
+                problem.levels.offsets,
+                problem.lower,
+                problem.upper,
+                problem.levels.materialize,
+                problem.well_scaled,
+            )
+        elif built or all(
             isinstance(level, Level) and level.unit_weights for level in problem.levels
         ):
             hqp = self.solver.solve_validated(
-                problem.levels, problem.lower, problem.upper, problem.stacked
+                problem.levels, problem.lower, problem.upper, problem.stacked if built else None
             )
         else:
             hqp = self.solver.solve(problem.levels, lower=problem.lower, upper=problem.upper)

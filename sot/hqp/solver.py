@@ -24,7 +24,7 @@ failing level's message saying why.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -161,6 +161,49 @@ class HQPSolver:
             weighted = [normalized(w) for w in weighted]
         problem = Problem(self.n, lower, upper, tuple(weighted), stacked)
         return self._solve(levels, problem, start)
+
+    def solve_stacked(
+        self,
+        A: np.ndarray,
+        b: np.ndarray,
+        offsets: tuple[int, ...],
+        lower: np.ndarray,
+        upper: np.ndarray,
+        make_levels: Callable[[], Sequence[Level]],
+        well_scaled: bool,
+    ) -> HQPSolution:
+        """:meth:`solve_validated` for an equality-only hierarchy held in one buffer.
+
+        The stack's hot path. Level k is rows ``offsets[k]:offsets[k + 1]`` (every level
+        non-empty) of ``A`` (m, n) and ``b`` (m,), unit-weighted and finite; ``lower`` and
+        ``upper`` as in :meth:`solve_validated`; ``well_scaled`` tells that every squared row
+        norm lies in [1e-6, 1e6] (no level needs normalizing). The primary backend's warm
+        box active set runs on the buffer first; when it certifies the optimum no
+        :class:`Level` or :class:`Problem` is made, and ``make_levels()`` (the same hierarchy
+        as :class:`Level` views of the buffer) is called only if the per-level results are
+        read. Otherwise the levels go through :meth:`solve_validated`, with the same
+        fallbacks and checks.
+        """
+        start = time.perf_counter()
+        backend = self._backends[self._names[0]]
+        solve_rows = getattr(backend, "solve_rows", None)
+        if well_scaled and solve_rows is not None:
+            with single_threaded():
+                certified = solve_rows(A, b, offsets, lower, upper)
+            if certified is not None:
+                x, iterations = certified
+                count = len(offsets) - 1
+                return HQPSolution(
+                    x=x,
+                    status=SolveStatus.OPTIMAL,
+                    levels=LazyLevelResults(
+                        count, lambda: self._results(tuple(make_levels()), x, None, "", [])
+                    ),
+                    backend=self._names[0],
+                    iterations=iterations,
+                    solve_time_s=time.perf_counter() - start,
+                )
+        return self.solve_validated(make_levels(), lower, upper, (A, b))
 
     def _solve(self, levels: Sequence[Level], problem: Problem, start: float) -> HQPSolution:
         """Run the backend chain on a validated problem and wrap the answer."""

@@ -41,29 +41,14 @@ MAX_ITERATIONS = 4
 DUAL_TOL = 1e-9
 
 
-class _Stacked:
-    """The levels' rows stacked, with the row offsets the one-shot path uses."""
+class _Structure:
+    """Row offsets of the stacked levels, with what the one-shot path derives from them."""
 
-    def __init__(
-        self,
-        levels: list[tuple[np.ndarray, np.ndarray]],
-        given: tuple[np.ndarray, np.ndarray] | None,
-    ) -> None:
-        key = tuple([A.shape[0] for A, _ in levels])
-        cached = _STRUCTURES.get(key)
-        if cached is None:
-            offsets = [0, *np.cumsum(key).tolist()]
-            total = offsets[-1]
-            lwork = 4 * (total + max(key)) + 64 * max(key)
-            cached = _STRUCTURES[key] = (offsets, lwork, {})
-            if len(_STRUCTURES) > 64:
-                _STRUCTURES.pop(next(iter(_STRUCTURES)))
-        self.offsets, self.lwork, self._filling = cached
-        if given is not None and given[0].shape[0] == self.offsets[-1]:
-            self.A, self.b = given
-        else:
-            self.A = np.vstack([A for A, _ in levels])
-            self.b = np.concatenate([b for _, b in levels])
+    def __init__(self, offsets: tuple[int, ...]) -> None:
+        self.offsets = offsets
+        counts = [offsets[k + 1] - offsets[k] for k in range(len(offsets) - 1)]
+        self.lwork = 4 * (offsets[-1] + max(counts)) + 64 * max(counts)
+        self._filling: dict[int, int | None] = {}
 
     def filling(self, d: int) -> int | None:
         """Index of the first level whose rows reach ``d`` free variables (``None``: none)."""
@@ -76,9 +61,17 @@ class _Stacked:
             return found
 
 
-#: Level-structure data by row counts (a stack keeps the same structure tick after tick):
-#: row offsets, LAPACK work size, first filling level by free dimension.
-_STRUCTURES: dict[tuple[int, ...], tuple[list[int], int, dict[int, int | None]]] = {}
+def _structure(offsets: tuple[int, ...]) -> _Structure:
+    """The cached :class:`_Structure` of these row offsets (a stack keeps them tick after tick)."""
+    found = _STRUCTURES.get(offsets)
+    if found is None:
+        found = _STRUCTURES[offsets] = _Structure(offsets)
+        if len(_STRUCTURES) > 64:
+            _STRUCTURES.pop(next(iter(_STRUCTURES)))
+    return found
+
+
+_STRUCTURES: dict[tuple[int, ...], _Structure] = {}
 
 
 class BoxActiveSet:
@@ -99,6 +92,7 @@ class BoxActiveSet:
         self.iterations = 0  # iterations of the last call (diagnostics)
         self._rank_reference: tuple[np.ndarray, float, float] | None = None
         self._last_certified = True  # the iteration budget of the next call depends on it
+        self._refused: np.ndarray | None = None  # rows solve_rows could not certify, last call
 
     @staticmethod
     def applies(problem: Problem) -> bool:
@@ -113,12 +107,44 @@ class BoxActiveSet:
 
     def solve(self, problem: Problem) -> np.ndarray | None:
         """The certified lexicographic optimum, or ``None`` if it could not be certified."""
-        lower, upper = problem.lower, problem.upper
-        levels = [(lv.A, lv.b) for lv in problem.levels if lv.A.shape[0]]
+        counts = [lv.A.shape[0] for lv in problem.levels if lv.A.shape[0]]
+        offsets = (0, *np.cumsum(counts).tolist()) if counts else (0,)
+        given = problem.stacked
+        if given is not None and given[0] is self._refused:
+            return None  # these very rows were refused by solve_rows just before
+        if given is not None and given[0].shape[0] == offsets[-1]:
+            A, b = given
+        elif counts:
+            A = np.vstack([lv.A for lv in problem.levels if lv.A.shape[0]])
+            b = np.concatenate([lv.b for lv in problem.levels if lv.A.shape[0]])
+        else:
+            A, b = np.zeros((0, self.n)), np.zeros(0)
+        return self.solve_rows(A, b, offsets, problem.lower, problem.upper)
+
+    def solve_rows(
+        self,
+        A: np.ndarray,
+        b: np.ndarray,
+        offsets: tuple[int, ...],
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> np.ndarray | None:
+        """:meth:`solve` for a hierarchy given as stacked rows: level k is rows
+        ``offsets[k]:offsets[k + 1]`` of ``A`` (m, n) and ``b`` (m,); no empty level.
+
+        Returns the certified optimum (n,), or ``None``; the last refused ``A`` is remembered,
+        so that the caller's fallback (:meth:`solve` on the same buffer) does not try again.
+        """
         at_lower = self.at_lower & np.isfinite(lower)
         at_upper = self.at_upper & np.isfinite(upper) & ~at_lower
         tol = self.settings.freeze_tol
-        stacked = _Stacked(levels, problem.stacked) if levels else None
+        self._refused = None
+        if len(offsets) > 1:
+            stacked = _structure(offsets)
+            levels = None  # the per-level (A_k, b_k) views, made only if the cascade runs
+        else:
+            stacked = None
+            levels = []
         # after a failed call (an unrelated problem, or a jump) one try only: the caller's QP
         # cascade then runs, and its active set warms the next call
         budget = MAX_ITERATIONS if self._last_certified else 1
@@ -128,15 +154,21 @@ class BoxActiveSet:
             fixed = at_lower | at_upper
             any_fixed = bool(fixed.any())
             shot = (
-                self._one_shot(stacked, lower, upper, at_lower, at_upper, fixed, any_fixed)
+                self._one_shot(A, b, stacked, lower, upper, at_lower, at_upper, fixed, any_fixed)
                 if stacked is not None
                 else None
             )
             if shot is not None:
                 x, wrong = shot
             elif budget == 1:
+                self._refused = A
                 return None  # a single try: not the slower per-level certificate as well
             else:
+                if levels is None:
+                    levels = [
+                        (A[offsets[k] : offsets[k + 1]], b[offsets[k] : offsets[k + 1]])
+                        for k in range(len(offsets) - 1)
+                    ]
                 x, factors = self._cascade(levels, lower, upper, at_lower, at_upper, fixed)
                 wrong = (
                     self._wrong_signs(levels, x, factors, at_lower, at_upper, fixed, lower, upper)
@@ -144,6 +176,7 @@ class BoxActiveSet:
                     else None
                 )
                 if any_fixed and wrong is None:
+                    self._refused = A
                     return None
             # primal feasibility of the free variables (the fixed ones sit on their bounds)
             violation = float(np.maximum(lower - x, x - upper).max())
@@ -154,6 +187,7 @@ class BoxActiveSet:
                 at_upper = at_upper & ~wrong
                 continue
             if not math.isfinite(violation):
+                self._refused = A
                 return None  # NaN: never certified
             below = x < lower - tol
             above = x > upper + tol
@@ -162,9 +196,10 @@ class BoxActiveSet:
                 at_upper = at_upper & ~wrong
             at_lower = at_lower | below
             at_upper = at_upper | above
+        self._refused = A
         return None
 
-    def _one_shot(self, stacked, lower, upper, at_lower, at_upper, fixed, any_fixed):
+    def _one_shot(self, A, b, stacked, lower, upper, at_lower, at_upper, fixed, any_fixed):
         """Fixed cascade and certificate from one unpivoted QR of the stacked free columns.
 
         Householder QR of ``[A_0ᵀ A_1ᵀ …]`` restricted to the free variables processes the
@@ -183,7 +218,7 @@ class BoxActiveSet:
         are applied (LAPACK dormqr).
         Returns (x, wrong-sign bounds or ``None`` if none is fixed) or ``None``.
         """
-        A, b, offsets = stacked.A, stacked.b, stacked.offsets
+        offsets = stacked.offsets
         total = A.shape[0]
         if any_fixed:
             free = ~fixed

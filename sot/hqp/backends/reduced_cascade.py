@@ -218,11 +218,34 @@ class ReducedCascadeBackend:
                 self.box_solves += 1
                 np.maximum(x, problem.lower, out=x)  # exactly within the bounds (a fresh x)
                 np.minimum(x, problem.upper, out=x)
-                return BackendOutput(x=x)
+                return BackendOutput(x=x, iterations=box.iterations)
         output = self._cascade(problem)
         if box is not None and output.failed_level is None:
             box.remember(output.x, problem)
         return output
+
+    def solve_rows(
+        self,
+        A: np.ndarray,
+        b: np.ndarray,
+        offsets: tuple[int, ...],
+        lower: np.ndarray,
+        upper: np.ndarray,
+    ) -> tuple[np.ndarray, int] | None:
+        """The box active set alone on stacked equality rows (see
+        :meth:`BoxActiveSet.solve_rows`): the certified optimum within the bounds and the
+        active-set iterations it took, or ``None`` (no box active set, or not certified: the
+        caller then runs :meth:`solve`)."""
+        box = self.box
+        if box is None or A.shape[1] != self.n:
+            return None
+        x = box.solve_rows(A, b, offsets, lower, upper)
+        if x is None:
+            return None
+        self.box_solves += 1
+        np.maximum(x, lower, out=x)  # exactly within the bounds (a fresh x)
+        np.minimum(x, upper, out=x)
+        return x, box.iterations
 
     def _cascade(self, problem: Problem) -> BackendOutput:
         """The general cascade: fast path per level, a level QP where bounds or rows bind."""
