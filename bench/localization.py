@@ -2,10 +2,12 @@
 the odd frames, at full resolution and about 320 px wide, beside an OpenCV ORB baseline (ORB +
 BFMatcher + solvePnPRansac(SQPnP) + solvePnPRefineLM) on the same frames in the same run.
 
-The 320 px rate and its ratio to ORB are medians over alternating sotnav / ORB passes. sotnav runs
-its default localizer (front end on demand, block-matching depth), and for reference the eager
-front end and the epipolar depth; "depth" in the per-stage times is included in "pose" on demand
-(the depths are computed while tracking).
+The 320 px rate and its ratio to ORB are medians over passes that localize each frame with sotnav
+and right after with ORB (:func:`compare_rates`). sotnav runs
+its default localizer (front end on demand, block-matching depth, the prediction-guided fast path
+on frames following a tracked one), and for reference the two-pass path alone, the eager front end
+and the epipolar depth; "depth" in the per-stage times is included in "pose" on demand (the depths
+are computed while tracking; the fast path computes none).
 
 Run: ``.venv/bin/python bench/localization.py [--data DIR]`` (one core: the script sets
 ``OMP_NUM_THREADS`` / ``OPENBLAS_NUM_THREADS`` to 1 unless given, and ``cv2.setNumThreads(1)``).
@@ -17,6 +19,7 @@ import argparse
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 for _variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):  # one core, set before numpy loads
@@ -39,7 +42,7 @@ from localization.se3 import invert_transform, make_transform, pose_errors  # no
 from localization.slam import build_map_by_slam  # noqa: E402
 
 WIDTH_320 = 320
-RATE_REPEATS = 5  # alternating sotnav / ORB timing passes at 320 px [-]
+RATE_REPEATS = 7  # timing passes at 320 px, each frame by sotnav then by ORB [-]
 
 
 def _resized(sequence: KittiSequence, frame: int, size: tuple[int, int]) -> tuple[np.ndarray, ...]:
@@ -49,26 +52,39 @@ def _resized(sequence: KittiSequence, frame: int, size: tuple[int, int]) -> tupl
     return tuple(cv2.resize(image, size, interpolation=cv2.INTER_AREA) for image in (left, right))
 
 
-def run_sotnav(sequence, scale, images, depth_method, on_demand=True):
+def sotnav_frames(sequence, scale, images, depth_method, on_demand=True, fast_path=True):
+    """Map the even frames, then localize the odd ones: yields (frame, result, errors)."""
     stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
     mapping, params = kitti_params(scale, depth_method, on_demand)
+    if not fast_path:
+        params = replace(params, fast_track=replace(params.fast_track, enabled=False))
     keyframes = ((i, *images[i], sequence.pose(i)) for i in range(0, 51, 2))
     prior_map = build_map_from_poses(keyframes, stereo, mapping)
     localizer = StereoLocalizer(prior_map, params, stereo)
-    errors, rotations, stages = [], [], {}
     for frame in range(1, 51, 2):
         result = localizer.localize(*images[frame])
-        t_err, r_err = pose_errors(result.transform_camera_to_world, sequence.pose(frame))
+        yield frame, result, pose_errors(result.transform_camera_to_world, sequence.pose(frame))
+
+
+def run_sotnav(sequence, scale, images, depth_method, on_demand=True, fast_path=True):
+    """Map the even frames, localize the odd ones; errors, rates and the fast-path count."""
+    errors, rotations, stages, fast = [], [], {}, 0
+    frames = sotnav_frames(sequence, scale, images, depth_method, on_demand, fast_path)
+    for frame, result, (t_err, r_err) in frames:
         errors.append(t_err)
         rotations.append(r_err)
+        fast += result.fast_path
         if frame > 1:  # frame 1 is a re-localization (no prior): rates are over tracked frames
             for stage, seconds in result.timings_s.items():
                 stages.setdefault(stage, []).append(seconds)
     medians = {stage: float(np.median(seconds)) for stage, seconds in stages.items()}
+    medians["fast_path_frames"] = fast
     return np.array(errors), np.array(rotations), np.array(stages["total_s"]), medians
 
 
-def run_orb(sequence, scale, images):
+def orb_frames(sequence, scale, images):
+    """The ORB baseline: map the even frames, localize the odd ones; yields (frame, seconds,
+    errors) (the time covers the whole per-frame work, as sotnav's ``total_s``)."""
     stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
     orb = cv2.ORB_create(nfeatures=2000 if scale == 1.0 else 600)
     matcher = cv2.BFMatcher(cv2.NORM_HAMMING, crossCheck=True)
@@ -89,7 +105,6 @@ def run_orb(sequence, scale, images):
         points = stereo.backproject(uv_l[il], disparity)
         pose = sequence.pose(frame)
         keyframes.append((pose, points @ pose[:3, :3].T + pose[:3, 3], des_l[il]))
-    errors, rotations, times = [], [], []
     previous = None
     for frame in range(1, 51, 2):
         start = time.perf_counter()
@@ -125,8 +140,15 @@ def run_orb(sequence, scale, images):
             previous = pose
         else:
             pose = previous if previous is not None else np.eye(4)
-        times.append(time.perf_counter() - start)
-        t_err, r_err = pose_errors(pose, sequence.pose(frame))
+        seconds = time.perf_counter() - start
+        yield frame, seconds, pose_errors(pose, sequence.pose(frame))
+
+
+def run_orb(sequence, scale, images):
+    """The ORB baseline's errors and per-frame times (tracked frames: the first excluded)."""
+    errors, rotations, times = [], [], []
+    for _, seconds, (t_err, r_err) in orb_frames(sequence, scale, images):
+        times.append(seconds)
         errors.append(t_err)
         rotations.append(r_err)
     return np.array(errors), np.array(rotations), np.array(times[1:])
@@ -168,17 +190,28 @@ def run_slam(sequence, images, label):
 
 
 def compare_rates(sequence, scale, images, repeats):
-    """Rates [Hz] of sotnav (block matching) and the ORB baseline, timed alternately.
+    """Rates [Hz] of sotnav (its default localizer) and the ORB baseline, frame by frame.
 
-    On a shared machine the load drifts; pairing each sotnav pass with an ORB pass right after
-    it and taking medians over the pairs makes the ratio much less noisy than one pass each.
+    On this shared machine the speed drifts within a second (the same pass of sotnav alone read
+    1.7 to 3.2 ms per frame): each pass maps with both, then localizes every odd frame with
+    sotnav and right after with ORB, so that a slow spell hits both. Each pass's rates are
+    1 / the median time of its tracked frames (the first, a re-localization, excluded); the
+    figures are the medians over the passes.
     """
     rates, ratios = [], []
     for _ in range(repeats):
-        ours = 1 / np.median(run_sotnav(sequence, scale, images, "block_matching")[2])
-        orb = 1 / np.median(run_orb(sequence, scale, images)[2])
-        rates.append(ours)
-        ratios.append(ours / orb)
+        ours = sotnav_frames(sequence, scale, images, "block_matching")
+        theirs = orb_frames(sequence, scale, images)
+        times_ours, times_orb = [], []
+        for (frame, result, _), (other, seconds, _) in zip(ours, theirs, strict=True):
+            if frame != other:
+                raise RuntimeError(f"frame {frame} against {other}: the runs went out of step")
+            if frame > 1:
+                times_ours.append(result.timings_s["total_s"])
+                times_orb.append(seconds)
+        rate, orb = 1 / np.median(times_ours), 1 / np.median(times_orb)
+        rates.append(rate)
+        ratios.append(rate / orb)
     return float(np.median(rates)), float(np.median(ratios)), rates, ratios
 
 
@@ -195,24 +228,29 @@ def main() -> None:
     for label, scale in (("full", 1.0), ("320", WIDTH_320 / sequence.stereo.width)):
         stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
         images = {i: _resized(sequence, i, (stereo.width, stereo.height)) for i in range(51)}
-        for method, on_demand in (
-            ("block_matching", True),
-            ("block_matching", False),
-            ("epipolar", True),
+        for method, on_demand, fast_path in (
+            ("block_matching", True, True),
+            ("block_matching", True, False),
+            ("block_matching", False, True),
+            ("epipolar", True, True),
         ):
-            err, rot, times, stages = run_sotnav(sequence, scale, images, method, on_demand)
+            err, rot, times, stages = run_sotnav(
+                sequence, scale, images, method, on_demand, fast_path
+            )
             per_stage = ", ".join(
                 f"{name.removesuffix('_s')} {1000 * stages[name]:.2f}"
                 for name in ("detect_s", "describe_s", "depth_s", "pose_s")
             )
             mode = "on demand" if on_demand else "eager"
+            mode += "" if fast_path else ", two-pass only"
             print(
                 f"sotnav[{label} {stereo.width}x{stereo.height} depth={method} {mode}]: median "
                 f"{100 * np.median(err):.2f} cm, max {100 * err.max():.2f} cm, median rotation "
                 f"{np.degrees(np.median(rot)):.3f} deg, rate {1 / np.median(times):.1f} Hz "
-                f"(median ms per stage: {per_stage})"
+                f"(median ms per stage: {per_stage}; fast path on "
+                f"{stages['fast_path_frames']} of {len(err)} frames)"
             )
-            if method == "block_matching" and on_demand:
+            if method == "block_matching" and on_demand and fast_path:
                 figures[label] = (np.median(err), 1 / np.median(times))
         err, rot, times = run_orb(sequence, scale, images)
         print(
@@ -225,7 +263,7 @@ def main() -> None:
         if label == "320":
             rate, ratio, rates, ratios = compare_rates(sequence, scale, images, RATE_REPEATS)
             print(
-                f"rates[320] over {RATE_REPEATS} alternating sotnav/ORB passes: sotnav "
+                f"rates[320] over {RATE_REPEATS} passes, frames interleaved sotnav/ORB: sotnav "
                 f"{', '.join(f'{r:.1f}' for r in rates)} Hz, ratio to ORB "
                 f"{', '.join(f'{r:.2f}' for r in ratios)} (medians below)"
             )

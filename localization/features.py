@@ -1,8 +1,20 @@
-"""Multi-scale Harris corners on an image pyramid (OpenCV ``goodFeaturesToTrack``)."""
+"""Multi-scale Harris corners on an image pyramid (OpenCV ``goodFeaturesToTrack``).
+
+Per level, ``goodFeaturesToTrack`` runs on the region inside the border plus the few pixels the
+Harris response there depends on (a crop, with a cached mask of the interior): the same corners,
+in the same order, as on the whole level with a border mask, at less cost. The level-0 corners
+are refined with ``cv2.cornerSubPix`` (7 × 7 window, 0.03 px step criterion) for at most
+``FeatureParams.subpixel_iterations`` iterations. The default (10) keeps the results of the
+paper's pipeline; fewer iterations are cheaper (a KITTI corner typically needs 5-10) and as
+accurate on synthetic corners with known positions, but they change the localization results
+(measured on the KITTI bench and the indoor demo: some better, the demo's final error worse with
+1-3), so a preset has to opt in.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -24,6 +36,8 @@ class FeatureParams:
         subpixel: Refine level-0 corners with ``cv2.cornerSubPix``.
         border_px: Corners closer than this to the border (in level pixels) are dropped [px];
             must cover the descriptor window (see ``DescriptorParams.margin_px``).
+        subpixel_iterations: Maximum ``cornerSubPix`` iterations per level-0 corner [-] (see
+            the module docstring).
     """
 
     num_levels: int = 3
@@ -34,6 +48,7 @@ class FeatureParams:
     block_size_px: int = 3
     subpixel: bool = True
     border_px: int = 12
+    subpixel_iterations: int = 10
 
     def __post_init__(self) -> None:
         if not 1 <= self.num_levels <= 6:
@@ -44,6 +59,10 @@ class FeatureParams:
             raise ParameterError(f"quality_level must be in (0, 1), got {self.quality_level}")
         if self.min_distance_px < 1 or self.block_size_px < 2 or self.border_px < 1:
             raise ParameterError("min_distance_px >= 1, block_size_px >= 2, border_px >= 1 needed")
+        if not 1 <= self.subpixel_iterations <= 100:
+            raise ParameterError(
+                f"subpixel_iterations must be in 1..100, got {self.subpixel_iterations}"
+            )
 
 
 @dataclass(frozen=True)
@@ -71,26 +90,98 @@ def build_pyramid(image: np.ndarray, num_levels: int) -> list[np.ndarray]:
     return pyramid
 
 
-_SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 10, 0.03)
+SUBPIXEL_ITERATIONS = FeatureParams.subpixel_iterations  # default cornerSubPix cap [-]
+_SUBPIX_EPSILON_PX = 0.03  # cornerSubPix stops a corner whose step is shorter [px]
+_SUBPIX_HALF_WINDOW = (3, 3)  # 7 × 7 px window
 
 
-def refine_corners(image: np.ndarray, uv: np.ndarray, border_px: int) -> np.ndarray:
+def _subpixel(image: np.ndarray, uv: np.ndarray, iterations: int) -> np.ndarray:
+    """``cv2.cornerSubPix`` of (N, 2) positions, at most ``iterations`` iterations; (N, 2)."""
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, iterations, _SUBPIX_EPSILON_PX)
+    found = cv2.cornerSubPix(
+        image, uv.astype(np.float32).reshape(-1, 1, 2), _SUBPIX_HALF_WINDOW, (-1, -1), criteria
+    )
+    return found.reshape(-1, 2).astype(np.float64)
+
+
+def _inside(uv: np.ndarray, shape: tuple[int, ...], border_px: int) -> np.ndarray:
+    """(N,) whether (N, 2) positions lie at least ``border_px`` inside an image of ``shape``."""
+    height, width = shape[:2]
+    u, v = uv[:, 0], uv[:, 1]
+    return (
+        (u >= border_px)
+        & (u <= width - 1 - border_px)
+        & (v >= border_px)
+        & (v <= height - 1 - border_px)
+    )
+
+
+def refine_corners(
+    image: np.ndarray, uv: np.ndarray, border_px: int, iterations: int = SUBPIXEL_ITERATIONS
+) -> np.ndarray:
     """Sub-pixel positions (``cv2.cornerSubPix``) of (N, 2) level-0 corners of an image [px].
 
     A corner whose refinement leaves the ``border_px`` frame keeps its input position.
+
+    Args:
+        image: (H, W) uint8 or float32 image.
+        uv: (N, 2) corner positions [px].
+        border_px: Frame the refined corners must stay out of [px].
+        iterations: Maximum refinement iterations per corner [-].
+
+    Returns:
+        (N, 2) float64 positions [px].
     """
     if len(uv) == 0:
         return np.array(uv, dtype=np.float64)
+    uv = np.asarray(uv, dtype=np.float64)
+    refined = _subpixel(image, uv, iterations)
+    return np.where(_inside(refined, image.shape, border_px)[:, None], refined, uv)
+
+
+@lru_cache(maxsize=32)
+def _crop_mask(shape: tuple[int, int], inner: tuple[int, int, int, int]) -> np.ndarray:
+    """Read-only uint8 mask of ``shape``, 255 on rows inner[0]:inner[1], cols inner[2]:inner[3]."""
+    mask = np.zeros(shape, dtype=np.uint8)
+    mask[inner[0] : inner[1], inner[2] : inner[3]] = 255
+    mask.flags.writeable = False
+    return mask
+
+
+def _harris_corners(image: np.ndarray, budget: int, params: FeatureParams) -> np.ndarray | None:
+    """``goodFeaturesToTrack`` (Harris) on one level with a ``border_px`` mask, run on a crop.
+
+    The Harris response of a pixel depends on the image up to ``block_size_px // 2 + 1`` px
+    away (3 × 3 Sobel and the block) and the 3 × 3 maximum test on the response one pixel
+    further, so the crop keeps that much around the interior: the corners, their order and the
+    quality threshold (relative to the best response inside the mask) are the full level's.
+
+    Returns:
+        (K, 1, 2) float32 corners in level pixels, or None.
+    """
     height, width = image.shape
-    found = cv2.cornerSubPix(
-        image, uv.astype(np.float32).reshape(-1, 1, 2), (3, 3), (-1, -1), _SUBPIX_CRITERIA
+    border = params.border_px
+    reach = params.block_size_px // 2 + 2
+    top = max(0, border - reach)
+    bottom = min(height, height - border + reach)
+    left = max(0, border - reach)
+    right = min(width, width - border + reach)
+    crop = image[top:bottom, left:right]
+    inner = (border - top, height - border - top, border - left, width - border - left)
+    found = cv2.goodFeaturesToTrack(
+        crop,
+        maxCorners=budget,
+        qualityLevel=params.quality_level,
+        minDistance=params.min_distance_px,
+        mask=_crop_mask(crop.shape, inner),
+        blockSize=params.block_size_px,
+        useHarrisDetector=True,
+        k=params.harris_k,
     )
-    refined = found.reshape(-1, 2).astype(np.float64)
-    inside = np.all(
-        (refined >= border_px) & (refined <= [width - 1 - border_px, height - 1 - border_px]),
-        axis=1,
-    )
-    return np.where(inside[:, None], refined, uv)
+    if found is None:
+        return None
+    found += np.array([left, top], dtype=np.float32)
+    return found
 
 
 def detect_corners(
@@ -107,8 +198,8 @@ def detect_corners(
     Returns:
         The corners of all levels, level 0 first.
     """
-    areas = np.array([level.size for level in pyramid], dtype=float)
-    budgets = np.maximum(4, np.round(params.max_features * areas / areas.sum())).astype(int)
+    areas = [level.size for level in pyramid]
+    budgets = [max(4, round(params.max_features * area / sum(areas))) for area in areas]
     subpixel = params.subpixel if subpixel is None else subpixel
     uv_all, level_all, uv_level_all = [], [], []
     for index, image in enumerate(pyramid):
@@ -116,28 +207,14 @@ def detect_corners(
         border = params.border_px
         if width <= 2 * border + 2 or height <= 2 * border + 2:
             break
-        mask = np.zeros_like(image)
-        mask[border : height - border, border : width - border] = 255
-        found = cv2.goodFeaturesToTrack(
-            image,
-            maxCorners=int(budgets[index]),
-            qualityLevel=params.quality_level,
-            minDistance=params.min_distance_px,
-            mask=mask,
-            blockSize=params.block_size_px,
-            useHarrisDetector=True,
-            k=params.harris_k,
-        )
+        found = _harris_corners(image, budgets[index], params)
         if found is None:
             continue
-        if subpixel and index == 0:
-            found = cv2.cornerSubPix(image, found, (3, 3), (-1, -1), _SUBPIX_CRITERIA)
         uv_level = found.reshape(-1, 2).astype(np.float64)
+        if subpixel and index == 0:
+            uv_level = _subpixel(image, uv_level, params.subpixel_iterations)
         # keep refined corners inside the border
-        inside = np.all(
-            (uv_level >= border) & (uv_level <= [width - 1 - border, height - 1 - border]), axis=1
-        )
-        uv_level = uv_level[inside]
+        uv_level = uv_level[_inside(uv_level, image.shape, border)]
         factor = 2.0**index
         uv_all.append(uv_level * factor + (factor - 1.0) / 2.0)
         uv_level_all.append(uv_level)

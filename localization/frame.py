@@ -152,7 +152,10 @@ class Frame:
             return
         start = time.perf_counter()
         pending.subpixel_pending[todo] = False
-        refined = refine_corners(pending.left, self.uv[todo], pending.params.features.border_px)
+        features = pending.params.features
+        refined = refine_corners(
+            pending.left, self.uv[todo], features.border_px, features.subpixel_iterations
+        )
         self.uv[todo] = refined
         with_depth = todo[self.has_depth[todo]]
         if with_depth.size:

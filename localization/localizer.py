@@ -2,8 +2,13 @@
 
 Per frame: features and stereo points of the pair; if tracking, visibility prediction around the
 predicted pose (the caller's, or a constant-velocity prediction), window matching, RANSAC + LM;
-a second matching pass with a small window around that pose, and a final refinement. When
-map-based estimation fails, stereo visual odometry against the previous frame carries the pose
+a second matching pass with a small window around that pose, and a final refinement. A frame
+whose motion prediction is trusted (the previous frame was tracked against the map, and its motion
+is known or the caller predicts the pose) first takes the fast path
+(:func:`localization.tracking.track_predicted`: matching around the predicted projections and a
+robust refinement from the prediction, no RANSAC and no stereo depth); the two-pass path runs only
+if the fast path's inlier tests fail, so it is as robust as before. When map-based estimation
+fails, stereo visual odometry against the previous frame carries the pose
 (status VO). After ``max_failures`` consecutive frames without a map-based pose, or when visual
 odometry fails too, the localizer is lost: it re-localizes against the keyframes on each new frame
 (status RELOCALIZED on success), and reports LOST with the last known pose meanwhile.
@@ -11,6 +16,7 @@ odometry fails too, the localizer is lost: it re-localizes against the keyframes
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -24,9 +30,18 @@ from localization.matching import MatchParams
 from localization.pose import PoseParams, PoseResult
 from localization.prior_map import PriorMap
 from localization.relocalization import RelocalizationParams, relocalize
-from localization.se3 import invert_transform
-from localization.tracking import TrackResult, track_landmarks
-from localization.visibility import VisibilityParams, nearest_keyframes, predict_visible_points
+from localization.tracking import (
+    PredictedTrackParams,
+    TrackResult,
+    track_landmarks,
+    track_predicted,
+)
+from localization.visibility import (
+    VisibilityCache,
+    VisibilityParams,
+    nearest_keyframes,
+    predict_visible_points,
+)
 from sot.sensors import EstimateStatus
 
 LOST_VARIANCE = 1e6  # [m², rad²] covariance diagonal of a LOST estimate
@@ -42,6 +57,7 @@ class LocalizerParams:
         match: Window matching.
         pose: Robust pose estimation (mode 6dof / 3dof).
         relocalization: Re-localization against keyframes.
+        fast_track: The prediction-guided fast path (off by default; the presets enable it).
         nearby_keyframes: Keyframes tested when re-localizing near the last pose (the frame after
             a re-localization, whose motion is unknown, if map tracking fails) [-].
         max_failures: Consecutive frames without a map-based pose before declaring lost [-].
@@ -57,6 +73,7 @@ class LocalizerParams:
     match: MatchParams = field(default_factory=MatchParams)
     pose: PoseParams = field(default_factory=PoseParams)
     relocalization: RelocalizationParams = field(default_factory=RelocalizationParams)
+    fast_track: PredictedTrackParams = field(default_factory=PredictedTrackParams)
     nearby_keyframes: VisibilityParams = field(
         default_factory=lambda: VisibilityParams(num_keyframes=4, max_view_angle_rad=np.pi / 2)
     )
@@ -87,8 +104,11 @@ class LocalizationResult:
         num_inliers: Inliers among those correspondences [-].
         rms_px: RMS reprojection error of the inliers [px] (inf when none).
         timings_s: Compute time per stage and in total [s] (``depth_s`` and ``subpixel_s`` of
-            an on-demand frame are spent, and counted, inside ``pose_s``).
+            an on-demand frame are spent, and counted, inside ``pose_s``; the fast path computes
+            no depth, ``depth_s`` is 0).
         reason: Why the map-based pose failed, if it did.
+        fast_path: Whether the prediction-guided fast path produced the estimate (False when
+            it was not tried, or refused and the two-pass path ran).
     """
 
     status: EstimateStatus
@@ -100,11 +120,26 @@ class LocalizationResult:
     rms_px: float
     timings_s: dict[str, float]
     reason: str = ""
+    fast_path: bool = False
 
     @property
     def usable(self) -> bool:
         """Whether the pose may be used (status is not LOST)."""
         return self.status is not EstimateStatus.LOST
+
+
+class _LazyTree:
+    """k-d tree over a frame's feature positions as extracted, built on first use."""
+
+    def __init__(self, uv: np.ndarray) -> None:
+        self._uv = uv.copy()  # on-demand frames refine their positions in place later
+        self._tree: cKDTree | None = None
+
+    def get(self) -> cKDTree:
+        """The tree (built now if not yet)."""
+        if self._tree is None:
+            self._tree = cKDTree(self._uv if len(self._uv) else np.zeros((0, 2)))
+        return self._tree
 
 
 def check_calibration(stereo: RectifiedStereo, map_stereo: RectifiedStereo, tol: float) -> None:
@@ -148,6 +183,12 @@ class StereoLocalizer:
         self.stereo = stereo or prior_map.stereo
         check_calibration(self.stereo, prior_map.stereo, self.params.calibration_tolerance)
         self.map = prior_map
+        self._visibility_cache = VisibilityCache()
+        self._fast_visibility = self.params.visibility
+        if self.params.fast_track.num_keyframes > 0:
+            self._fast_visibility = dataclasses.replace(
+                self.params.visibility, num_keyframes=self.params.fast_track.num_keyframes
+            )
         self.reset()
 
     def reset(self) -> None:
@@ -159,6 +200,8 @@ class StereoLocalizer:
         self._velocity_known = False
         self._previous: tuple[Frame, np.ndarray] | None = None  # VO: last frame and its pose
         self._vo_covariance = np.zeros((6, 6))
+        self._last_status = EstimateStatus.LOST
+        self._fast_used = False
 
     @property
     def lost(self) -> bool:
@@ -176,22 +219,49 @@ class StereoLocalizer:
             return None
         return self._last_pose @ self._velocity
 
-    def _track_map(self, frame: Frame, tree: cKDTree, prediction: np.ndarray) -> TrackResult:
-        indices, _ = predict_visible_points(
-            self.map, prediction, self.stereo, self.params.visibility
+    def _track_map(
+        self, frame: Frame, tree: _LazyTree, prediction: np.ndarray, fast: bool = False
+    ) -> TrackResult:
+        """Track the map around ``prediction``; with ``fast``, try the fast path first."""
+        visibility = self._fast_visibility if fast else self.params.visibility
+        indices, uv = predict_visible_points(
+            self.map, prediction, self.stereo, visibility, self._visibility_cache
         )
+        points_world = self.map.points_world[indices]
+        descriptors = self.map.point_descriptors[indices]
+        if fast:
+            tracked = track_predicted(
+                frame,
+                prediction,
+                points_world,
+                descriptors,
+                self.stereo,
+                self.params.match,
+                self.params.pose,
+                self.params.fast_track,
+                uv,
+            )
+            self._fast_used = tracked.pose.success
+            if tracked.pose.success:
+                return tracked
+            if visibility is not self.params.visibility:  # the two-pass path's own selection
+                indices, _ = predict_visible_points(
+                    self.map, prediction, self.stereo, self.params.visibility
+                )
+                points_world = self.map.points_world[indices]
+                descriptors = self.map.point_descriptors[indices]
         return track_landmarks(
             frame,
-            tree,
+            tree.get(),
             prediction,
-            self.map.points_world[indices],
-            self.map.point_descriptors[indices],
+            points_world,
+            descriptors,
             self.stereo,
             self.params.match,
             self.params.pose,
         )
 
-    def _track_previous(self, frame: Frame, tree: cKDTree, prediction: np.ndarray) -> TrackResult:
+    def _track_previous(self, frame: Frame, tree: _LazyTree, prediction: np.ndarray) -> TrackResult:
         if self._previous is None:
             empty = np.zeros(0, dtype=np.int64)
             refused = PoseResult(
@@ -209,7 +279,7 @@ class StereoLocalizer:
         descriptors = previous.descriptors[chosen]
         return track_landmarks(
             frame,
-            tree,
+            tree.get(),
             prediction,
             points_world,
             descriptors,
@@ -219,7 +289,7 @@ class StereoLocalizer:
         )
 
     def _relocalize(
-        self, frame: Frame, tree: cKDTree, near_pose: np.ndarray | None
+        self, frame: Frame, tree: _LazyTree, near_pose: np.ndarray | None
     ) -> tuple[TrackResult | None, str]:
         """Re-localize (against the keyframes near ``near_pose`` if given), then track the map."""
         keyframes = None
@@ -257,11 +327,12 @@ class StereoLocalizer:
             ParameterError: If ``predicted_pose`` is not a finite rigid (4, 4) transform.
         """
         start = time.perf_counter()
+        self._fast_used = False
         if predicted_pose is not None:
             predicted_pose = _checked_pose(predicted_pose, "StereoLocalizer.localize")
         left, right = self.stereo.check_images(left, right)
         frame = extract_frame(left, right, self.stereo, self.params.frontend)
-        tree = cKDTree(frame.uv) if len(frame) else cKDTree(np.zeros((0, 2)))
+        tree = _LazyTree(frame.uv)  # built only if the two-pass path runs
         timings = dict(frame.timings_s)
         features_done = time.perf_counter()
         prediction = predicted_pose if predicted_pose is not None else self.predicted_pose()
@@ -282,7 +353,12 @@ class StereoLocalizer:
                 result, reason = self._relocalize(frame, tree, prediction)
             status = EstimateStatus.RELOCALIZED
         else:
-            tracked = self._track_map(frame, tree, prediction)
+            fast = (
+                self.params.fast_track.enabled
+                and self._last_status is EstimateStatus.TRACKING
+                and (self._velocity_known or predicted_pose is not None)
+            )
+            tracked = self._track_map(frame, tree, prediction, fast)
             if tracked.pose.success:
                 result, status = tracked, EstimateStatus.TRACKING
             else:
@@ -316,6 +392,7 @@ class StereoLocalizer:
         start: float,
     ) -> LocalizationResult:
         if tracked is None or status is EstimateStatus.LOST:
+            self._last_status = EstimateStatus.LOST
             self._lost = True
             self._velocity_known = False
             self._failures += 1
@@ -346,7 +423,7 @@ class StereoLocalizer:
             self._failures = 0
             self._vo_covariance = np.zeros((6, 6))
         if self._last_pose is not None and not self._lost:
-            self._velocity = invert_transform(self._last_pose) @ pose
+            self._velocity = _relative_motion(self._last_pose, pose)
             self._velocity_known = True
         else:
             self._velocity = np.eye(4)
@@ -354,6 +431,7 @@ class StereoLocalizer:
         self._last_pose = pose.copy()
         self._lost = False
         self._previous = (frame, pose.copy())
+        self._last_status = status
         timings["total_s"] = time.perf_counter() - start
         return LocalizationResult(
             status,
@@ -365,7 +443,17 @@ class StereoLocalizer:
             result.rms_px,
             timings,
             reason,
+            status is EstimateStatus.TRACKING and self._fast_used,
         )
+
+
+def _relative_motion(first: np.ndarray, second: np.ndarray) -> np.ndarray:
+    """``first⁻¹ · second`` of two rigid (4, 4) transforms (the first's frame to the second's)."""
+    rotation_t = first[:3, :3].T
+    motion = np.eye(4)
+    motion[:3, :3] = rotation_t @ second[:3, :3]
+    motion[:3, 3] = rotation_t @ (second[:3, 3] - first[:3, 3])
+    return motion
 
 
 def _checked_pose(pose: object, where: str) -> np.ndarray:

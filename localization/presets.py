@@ -12,6 +12,7 @@ from localization.matching import MatchParams
 from localization.pose import PoseParams
 from localization.slam import SlamParams
 from localization.stereo import StereoParams
+from localization.tracking import PredictedTrackParams
 
 
 def kitti_params(
@@ -27,6 +28,9 @@ def kitti_params(
     ``VO_LANDMARKS`` previous features; the sub-pixel refinement stays eager (deferring it loses
     matches on KITTI's 320 × 97 px images) and so does sparse epipolar depth (it re-localizes
     less reliably than block matching on this clip). Without, it runs the mapping's front end.
+    ``cornerSubPix`` runs ``KITTI_SUBPIXEL_ITERATIONS`` iteration(s) per corner (see there).
+    Either way, a frame following a tracked one takes the fast path
+    (:func:`localization.tracking.track_predicted`) unless its tests fail.
     """
     full = scale >= 0.75
     frontend = FrontendParams(
@@ -34,6 +38,7 @@ def kitti_params(
             num_levels=3 if full else 2,
             max_features=1200 if full else 500,
             border_px=12 if full else 10,
+            subpixel_iterations=KITTI_SUBPIXEL_ITERATIONS,
         ),
         stereo=StereoParams(method=depth_method, min_depth_m=3.0),
     )
@@ -45,17 +50,38 @@ def kitti_params(
         inlier_threshold_px=2.0 * max(scale, 0.5),
         min_sigma_px=0.3 * scale,
     )
+    # the fast path's window covers the constant-velocity prediction's error (about 1-2 px at
+    # 320 px wide, 4 times that at full resolution: measured); its RMS test is 3/4 of the inlier
+    # threshold (the two-pass path's inliers: 0.5-0.6 px at 320 px, 0.9-1.25 px at full); the
+    # points of the 2 nearest keyframes (not 4) suffice to it, at 0.1 ms less per frame at 320 px
+    # and no loss of accuracy (bench/localization.py)
+    fast_track = PredictedTrackParams(
+        enabled=True,
+        radius_px=FAST_RADIUS_FULL_PX * max(scale, 0.25),
+        max_rms_px=0.75 * pose.inlier_threshold_px,
+        num_keyframes=FAST_KEYFRAMES,
+    )
     mapping = MappingParams(frontend=frontend, match=match)
-    localizer = LocalizerParams(frontend=frontend, match=match, pose=pose)
+    localizer = LocalizerParams(frontend=frontend, match=match, pose=pose, fast_track=fast_track)
     if on_demand:
         lazy = dataclasses.replace(frontend, on_demand=True, subpixel_on_demand=False)
         localizer = dataclasses.replace(localizer, frontend=lazy, vo_landmarks=VO_LANDMARKS)
     return mapping, localizer
 
 
+FAST_RADIUS_FULL_PX = 16.0  # fast-path window radius on full-resolution KITTI images [px]
+FAST_KEYFRAMES = 2  # nearest keyframes whose points the fast path tracks on KITTI [-]
+#: ``cornerSubPix`` iterations on KITTI, a speed / accuracy trade measured on the bench's clip:
+#: one step instead of ten makes the 320 px localizer 25 % faster (the detector's time halves)
+#: for a median error of 3.43 instead of 3.11 cm there, and 0.69 instead of 0.74 cm at full
+#: resolution. On synthetic corners with known positions one step has a larger median error
+#: (0.17 against 0.11 px) and a smaller p90 (0.34 against 0.38 px). The indoor preset keeps the
+#: default 10: one step there worsened the demo's final error on 2 of 3 seeds.
+KITTI_SUBPIXEL_ITERATIONS = 1
 VO_LANDMARKS = 250  # previous-frame features used by visual odometry (on demand) [-]
 INDOOR_FIRST_PASS_POINTS = 300  # landmarks of tracking's wide first pass indoors (on demand) [-]
 INDOOR_VISIBLE_POINTS = 600  # predicted-visible map points tracked indoors (on demand) [-]
+INDOOR_FAST_RADIUS_PX = 4.0  # fast-path window radius indoors (odometry prediction) [px]
 
 
 def kitti_slam_params(scale: float = 1.0) -> SlamParams:
@@ -72,8 +98,10 @@ def indoor_params(
     Two pyramid levels and ``max_features`` corners; depths of 0.3–10 m (a room seen from a
     0.144 m baseline); the world's up axis is +z. ``pose_mode="3dof"`` estimates only x, y and
     yaw, the rest coming from the predicted pose (the robot's kinematics). With ``on_demand``
-    the localizer takes the fast path (see the comment in the body); without, the mapping's
-    front end on every feature.
+    the localizer takes the on-demand front end (see the comment in the body); without, the
+    mapping's front end on every feature. Either way a frame following a tracked one takes the
+    prediction-guided fast path (:func:`localization.tracking.track_predicted`) unless its
+    tests fail.
     """
     frontend = FrontendParams(
         features=FeatureParams(
@@ -89,7 +117,12 @@ def indoor_params(
         min_inliers=10,
         first_pass_refinements=1 if on_demand else 2,
     )
-    localizer = LocalizerParams(frontend=frontend, match=match, pose=pose)
+    # the fast path with a 4 px window: on the demo (seeds 0-2) lower mean and max localization
+    # errors than the two-pass path alone, at about 1.5 times its rate (measured); 6 px: higher
+    fast_track = PredictedTrackParams(
+        enabled=True, radius_px=INDOOR_FAST_RADIUS_PX, max_rms_px=0.75 * pose.inlier_threshold_px
+    )
+    localizer = LocalizerParams(frontend=frontend, match=match, pose=pose, fast_track=fast_track)
     if not on_demand:
         return mapping, localizer
     # the measured choices of three recorded demo runs (seeds 0-2): sparse epipolar depth of

@@ -11,19 +11,33 @@ pass produced it.
 On an on-demand frame (:class:`localization.frame.FrontendParams`), pass one computes the stereo
 depth of at most ``frame.depth_samples`` matched features (a seeded random subset, the pool of the
 RANSAC minimal sets), and pass two refines the sub-pixel positions of its matches only (when
-deferred)."""
+deferred).
+
+:func:`track_predicted` is the fast path for a frame whose motion prediction is trusted (the
+localizer's previous frame was tracked): one window matching of every landmark around the
+predicted projections (a window just wider than the prediction's error), a short Huber-weighted
+Levenberg–Marquardt from the prediction on all the matches, and a full refinement on its
+reprojection inliers; no RANSAC, no stereo depth and no second matching pass. Its pose is
+accepted only if it passes inlier tests at least as strict as the two-pass path's (more inliers,
+a larger inlier fraction, and an RMS bound); the caller falls back to :func:`track_landmarks`
+otherwise. On KITTI (``bench/localization.py``) it is at least as accurate as the two-pass
+path, at full resolution and at 320 px wide, at a fraction of its cost.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from localization.camera import RectifiedStereo
+from localization.errors import ParameterError
 from localization.frame import Frame
-from localization.matching import MatchParams, match_in_window
+from localization.matching import FeatureGrid, FeatureIndex, MatchParams, match_in_window
 from localization.pose import PoseParams, PoseResult, estimate_pose, refine_pose
+from localization.pose_refinement import refine_pose_on_inliers
+
+MIN_DEPTH_M = 0.1  # [m] landmarks nearer to the camera plane are not matched nor inliers
 
 
 @dataclass(frozen=True)
@@ -45,6 +59,58 @@ class TrackResult:
     feature_index: np.ndarray
 
 
+@dataclass(frozen=True)
+class PredictedTrackParams:
+    """Parameters of the prediction-guided fast path (:func:`track_predicted`).
+
+    Attributes:
+        enabled: Whether the localizer tries the fast path on a frame whose motion prediction
+            is trusted (previous frame tracked, motion known or predicted by the caller).
+        radius_px: Window radius around the predicted projections; it must cover the
+            prediction's error [px].
+        lm_iterations: Levenberg–Marquardt iterations of the robust start (from the
+            prediction, on all the matches) [-].
+        min_inliers: Fewest inliers, after the robust start and at the end (and at least
+            ``PoseParams.min_inliers``) [-].
+        min_inlier_ratio: Smallest inlier fraction of the matches, after the robust start and
+            at the end (and at least ``PoseParams.min_inlier_ratio``) [-].
+        max_rms_px: Largest RMS reprojection error of the final inliers [px].
+        max_shift_ratio: Largest median offset of the inliers' features from their predicted
+            projections (the prediction's error), as a fraction of ``radius_px`` [-].
+        num_keyframes: Nearest keyframes whose points the fast path tracks, instead of
+            ``VisibilityParams.num_keyframes`` (0: the same); the two-pass path keeps those [-].
+    """
+
+    enabled: bool = False
+    radius_px: float = 4.0
+    lm_iterations: int = 3
+    min_inliers: int = 20
+    min_inlier_ratio: float = 0.3
+    max_rms_px: float = 1.0
+    max_shift_ratio: float = 0.5
+    num_keyframes: int = 0
+
+    def __post_init__(self) -> None:
+        if self.num_keyframes < 0:
+            raise ParameterError(
+                f"num_keyframes must be >= 0 (0: the visibility's), got {self.num_keyframes}"
+            )
+        if not 0.0 < self.max_shift_ratio <= 1.0:
+            raise ParameterError(f"max_shift_ratio must be in (0, 1], got {self.max_shift_ratio}")
+        if self.radius_px <= 0 or self.max_rms_px <= 0:
+            raise ParameterError(
+                f"radius_px and max_rms_px must be > 0 [px], got {self.radius_px}, "
+                f"{self.max_rms_px}"
+            )
+        if self.lm_iterations < 1 or self.min_inliers < 3:
+            raise ParameterError(
+                f"need lm_iterations >= 1 and min_inliers >= 3, got {self.lm_iterations}, "
+                f"{self.min_inliers}"
+            )
+        if not 0.0 <= self.min_inlier_ratio <= 1.0:
+            raise ParameterError(f"min_inlier_ratio must be in [0, 1], got {self.min_inlier_ratio}")
+
+
 def _result(pose: PoseResult, point_idx: np.ndarray, feature_idx: np.ndarray) -> TrackResult:
     inliers = pose.inliers if len(pose.inliers) == len(point_idx) else np.zeros(0, bool)
     return TrackResult(
@@ -56,14 +122,39 @@ def _result(pose: PoseResult, point_idx: np.ndarray, feature_idx: np.ndarray) ->
     )
 
 
+def _refused(
+    prediction: np.ndarray, point_idx: np.ndarray, feature_idx: np.ndarray, reason: str
+) -> TrackResult:
+    inliers = np.zeros(len(point_idx), dtype=bool)
+    pose = PoseResult(False, prediction, np.eye(6) * 1e6, inliers, np.inf, reason)
+    return _result(pose, point_idx, feature_idx)
+
+
+def _project_front(
+    transform_camera_to_world: np.ndarray, points_world: np.ndarray, stereo: RectifiedStereo
+) -> np.ndarray:
+    """(L, 2) projections [px] of landmarks (L, 3) [m]; NaN rows for those not in front.
+
+    A landmark is in front if more than ``MIN_DEPTH_M`` ahead of the camera plane.
+    """
+    pose = transform_camera_to_world
+    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
+    depth = points_camera[:, 2:]
+    depth[depth <= MIN_DEPTH_M] = np.nan
+    uv = points_camera[:, :2] / depth
+    uv *= (stereo.fx, stereo.fy)
+    uv += (stereo.cx, stereo.cy)
+    return uv
+
+
 def _match_from_pose(
     transform_camera_to_world: np.ndarray,
     points_world: np.ndarray,
     descriptors: np.ndarray,
-    frame,
-    tree,
-    stereo,
-    match,
+    frame: Frame,
+    tree: FeatureIndex,
+    stereo: RectifiedStereo,
+    match: MatchParams,
     radius_px: float,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Match landmarks (L, 3) in front of a camera pose to the frame's features within a window.
@@ -71,23 +162,17 @@ def _match_from_pose(
     Returns:
         (landmark indices, feature indices) of the matches, each (M,).
     """
-    pose = transform_camera_to_world
-    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
-    front = np.flatnonzero(points_camera[:, 2] > 0.1)
+    uv = _project_front(transform_camera_to_world, points_world, stereo)
+    front = np.flatnonzero(np.isfinite(uv[:, 0]))
     point_idx, feature_idx = match_in_window(
-        stereo.project(points_camera[front]),
-        descriptors[front],
-        tree,
-        frame.descriptors,
-        radius_px,
-        match,
+        uv[front], descriptors[front], tree, frame.descriptors, radius_px, match
     )
     return front[point_idx], feature_idx
 
 
 def track_landmarks(
     frame: Frame,
-    tree: cKDTree,
+    tree: FeatureIndex,
     prediction: np.ndarray,
     points_world: np.ndarray,
     descriptors: np.ndarray,
@@ -99,7 +184,7 @@ def track_landmarks(
 
     Args:
         frame: The frame's features and stereo points.
-        tree: k-d tree over ``frame.uv``.
+        tree: k-d tree (or grid) over ``frame.uv``.
         prediction: (4, 4) predicted ``world_M_camera``.
         points_world: (L, 3) landmarks [m].
         descriptors: (L, 16) landmark descriptors.
@@ -138,9 +223,8 @@ def track_landmarks(
     first_result = _result(first, point_idx, feature_idx)
     if not first.success:
         return first_result
-    pose = first.transform_camera_to_world
     point_idx, feature_idx = _match_from_pose(
-        pose,
+        first.transform_camera_to_world,
         points_world,
         descriptors,
         frame,
@@ -149,19 +233,137 @@ def track_landmarks(
         match,
         match.refine_radius_px,
     )
+    second = _second_pass(
+        first_result, frame, points_world, point_idx, feature_idx, stereo, pose_params
+    )
+    return first_result if second is None else second
+
+
+def _second_pass(
+    first_result: TrackResult,
+    frame: Frame,
+    points_world: np.ndarray,
+    point_idx: np.ndarray,
+    feature_idx: np.ndarray,
+    stereo: RectifiedStereo,
+    pose_params: PoseParams,
+) -> TrackResult | None:
+    """Refine pass one's pose on the narrow-window matches, then on their inliers.
+
+    Returns:
+        The refined estimate, or None when it has too few inliers (fewer than
+        ``pose_params.min_inliers`` or than half of pass one's).
+    """
     if len(point_idx) < pose_params.min_inliers:
-        return first_result
+        return None
     frame.refine_subpixel(feature_idx)
+    pose = first_result.pose.transform_camera_to_world
     matched_world, matched_uv = points_world[point_idx], frame.uv[feature_idx]
     refined, covariance, rms = refine_pose(pose, matched_world, matched_uv, stereo, pose_params)
     inliers = _reprojection_inliers(refined, matched_world, matched_uv, stereo, pose_params)
     if inliers.sum() < max(pose_params.min_inliers, first_result.num_inliers // 2):
-        return first_result
+        return None
     if not inliers.all():  # else the second refinement would start at its own optimum
         refined, covariance, rms = refine_pose(
             refined, matched_world[inliers], matched_uv[inliers], stereo, pose_params
         )
     return _result(PoseResult(True, refined, covariance, inliers, rms), point_idx, feature_idx)
+
+
+def track_predicted(
+    frame: Frame,
+    prediction: np.ndarray,
+    points_world: np.ndarray,
+    descriptors: np.ndarray,
+    stereo: RectifiedStereo,
+    match: MatchParams,
+    pose_params: PoseParams,
+    fast: PredictedTrackParams,
+    projected_uv: np.ndarray | None = None,
+) -> TrackResult:
+    """Fast path: ``world_M_camera`` from landmarks around a trusted prediction, no RANSAC.
+
+    Every landmark is matched within ``fast.radius_px`` of its predicted projection (features
+    indexed by a :class:`localization.matching.FeatureGrid`); ``fast.lm_iterations``
+    Huber-weighted Levenberg–Marquardt iterations from the prediction on all the matches give a
+    pose whose reprojection inliers are refined again, fully
+    (:func:`localization.pose_refinement.refine_pose_on_inliers`). The estimate is
+    refused (the caller then runs :func:`track_landmarks`) unless, both after the robust start
+    and at the end, the inliers number at least ``fast.min_inliers`` (and
+    ``pose_params.min_inliers``) and make at least ``fast.min_inlier_ratio`` (and
+    ``pose_params.min_inlier_ratio``) of the matches, unless the final RMS error is at most
+    ``fast.max_rms_px``, and unless the prediction's error (the median offset of the inliers'
+    features from their predicted projections) is at most ``fast.max_shift_ratio`` of the
+    window. No stereo depth is computed.
+
+    Args:
+        frame: The frame's features.
+        prediction: (4, 4) predicted ``world_M_camera``.
+        points_world: (L, 3) landmarks [m].
+        descriptors: (L, 16) landmark descriptors.
+        stereo: The rectified rig.
+        match: Descriptor thresholds and nearest-candidate limit.
+        pose_params: Inlier threshold, refinement and acceptance parameters.
+        fast: Fast-path parameters.
+        projected_uv: (L, 2) projections of the landmarks under ``prediction``, all in front
+            (e.g. from :func:`localization.visibility.predict_visible_points`) [px]; computed
+            (and the landmarks behind the camera dropped) when None.
+
+    Returns:
+        The estimate; ``pose.success`` False (with the reason) when refused.
+    """
+    min_inliers = max(fast.min_inliers, pose_params.min_inliers)
+    min_ratio = max(fast.min_inlier_ratio, pose_params.min_inlier_ratio)
+    landmarks = None
+    if projected_uv is None:
+        projected_uv = _project_front(prediction, points_world, stereo)
+        landmarks = np.flatnonzero(np.isfinite(projected_uv[:, 0]))
+        projected_uv, descriptors = projected_uv[landmarks], descriptors[landmarks]
+    grid = FeatureGrid(frame.uv, 2.0 * fast.radius_px)
+    point_idx, feature_idx = match_in_window(
+        projected_uv, descriptors, grid, frame.descriptors, fast.radius_px, match
+    )
+    predicted_uv = projected_uv[point_idx]
+    if landmarks is not None:
+        point_idx = landmarks[point_idx]
+    count = len(point_idx)
+    if count < min_inliers:
+        return _refused(prediction, point_idx, feature_idx, f"fast path: {count} matches")
+    frame.refine_subpixel(feature_idx)
+    pose, covariance, rms, inliers, start_count = refine_pose_on_inliers(
+        prediction,
+        points_world[point_idx],
+        frame.uv[feature_idx],
+        stereo,
+        pose_params,
+        fast.lm_iterations,
+        MIN_DEPTH_M,
+    )
+    if start_count < min_inliers or start_count < min_ratio * count:
+        reason = f"fast path: {start_count} inliers of {count} matches after the robust start"
+        return _refused(prediction, point_idx, feature_idx, reason)
+    selected = int(inliers.sum())
+    if selected < min_inliers or selected < min_ratio * count or not rms <= fast.max_rms_px:
+        reason = (
+            f"fast path: {selected} inliers of {count} matches, rms {rms:.2f} px (need >= "
+            f"{min_inliers}, >= {min_ratio:.0%}, <= {fast.max_rms_px:g} px)"
+        )
+        return _refused(prediction, point_idx, feature_idx, reason)
+    # the inliers' features lie within the inlier threshold of their final projections: their
+    # offsets from the predicted ones measure the prediction's error, which must leave the window
+    # a margin (else it cut off true matches and the pose leans towards those it kept)
+    offset = frame.uv[feature_idx[inliers]] - predicted_uv[inliers]
+    shift_sq = np.einsum("ki,ki->k", offset, offset)
+    limit_px = fast.max_shift_ratio * fast.radius_px
+    if 2 * np.count_nonzero(shift_sq > limit_px**2) > len(shift_sq):  # the median is beyond
+        reason = (
+            f"fast path: the prediction is {np.sqrt(np.median(shift_sq)):.1f} px off (median), "
+            f"more than {fast.max_shift_ratio:g} of the {fast.radius_px:g} px window"
+        )
+        return _refused(prediction, point_idx, feature_idx, reason)
+    if not np.all(np.isfinite(covariance)):
+        return _refused(prediction, point_idx, feature_idx, "fast path: non-finite covariance")
+    return _result(PoseResult(True, pose, covariance, inliers, rms), point_idx, feature_idx)
 
 
 def _compute_sampled_depth(frame: Frame, feature_idx: np.ndarray, seed: int) -> None:
@@ -180,8 +382,7 @@ def _reprojection_inliers(
     pose_params: PoseParams,
 ) -> np.ndarray:
     """(K,) mask of the points in front reprojecting within the inlier threshold [px]."""
-    camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
-    in_front = camera[:, 2] > 0.1
-    camera[~in_front, 2] = 1.0  # any value: masked out below
-    error_sq = np.sum((stereo.project(camera) - uv) ** 2, axis=1)
-    return (error_sq < pose_params.inlier_threshold_px**2) & in_front
+    error = _project_front(pose, points_world, stereo)
+    error -= uv
+    error_sq = np.einsum("ki,ki->k", error, error)
+    return error_sq < pose_params.inlier_threshold_px**2  # False for NaN (not in front)

@@ -16,6 +16,8 @@ from localization.camera import RectifiedStereo
 from localization.errors import ParameterError
 from localization.prior_map import PriorMap
 
+VOTE_KEY_STEP_M = 1e6  # [m] sort-key step of one vote (depths beyond half of it tie)
+
 
 @dataclass(frozen=True)
 class VisibilityParams:
@@ -62,8 +64,51 @@ def nearest_keyframes(
     return order[np.isfinite(distance[order])]
 
 
+class VisibilityCache:
+    """The voted points of the last keyframe set (consecutive frames mostly share it).
+
+    Holds one entry: the map, the keyframe indices and their (point indices, votes, world
+    positions); a different map or keyframe set replaces it.
+    """
+
+    def __init__(self) -> None:
+        self._key: tuple[int, bytes] | None = None
+        self._value: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def voted_points(
+        self, prior_map: PriorMap, keyframes: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """See :func:`voted_points` (computed again only for a new map or keyframe set)."""
+        key = (id(prior_map), np.sort(np.asarray(keyframes, dtype=np.int64)).tobytes())
+        if key != self._key or self._value is None:
+            self._value = voted_points(prior_map, keyframes)
+            self._key = key
+        return self._value
+
+
+def voted_points(
+    prior_map: PriorMap, keyframes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The points observed by keyframes.
+
+    Returns:
+        (C,) point indices, ascending, their (C,) votes (observing keyframes) [-] and their
+        (C, 3) world positions [m].
+    """
+    seen = prior_map.points_of_keyframes(keyframes)
+    if seen.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+    votes = np.bincount(seen, minlength=prior_map.num_points)
+    candidates = np.flatnonzero(votes)
+    return candidates, votes[candidates], prior_map.points_world[candidates]
+
+
 def predict_visible_points(
-    prior_map: PriorMap, pose: np.ndarray, stereo: RectifiedStereo, params: VisibilityParams
+    prior_map: PriorMap,
+    pose: np.ndarray,
+    stereo: RectifiedStereo,
+    params: VisibilityParams,
+    cache: VisibilityCache | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Select the most promising map points for a predicted camera pose.
 
@@ -72,27 +117,33 @@ def predict_visible_points(
         pose: (4, 4) predicted ``world_M_camera``.
         stereo: Camera intrinsics and image size.
         params: Selection parameters.
+        cache: Voted points of the last keyframe set (the same result, faster when the nearest
+            keyframes did not change); None computes them.
 
     Returns:
         (indices, uv): (S,) map point indices, best first, and their (S, 2) projections [px].
     """
     keyframes = nearest_keyframes(prior_map, pose, params)
-    seen = prior_map.points_of_keyframes(keyframes)
-    if seen.size == 0:
+    if cache is None:
+        candidates, votes, points_world = voted_points(prior_map, keyframes)
+    else:
+        candidates, votes, points_world = cache.voted_points(prior_map, keyframes)
+    if candidates.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 2))
-    votes = np.bincount(seen, minlength=prior_map.num_points)
-    candidates = np.flatnonzero(votes)
-    points_camera = (prior_map.points_world[candidates] - pose[:3, 3]) @ pose[:3, :3]
-    in_front = points_camera[:, 2] > 0.1
-    candidates, points_camera = candidates[in_front], points_camera[in_front]
-    uv = stereo.project(points_camera)
+    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
+    depth = points_camera[:, 2]
+    uv = points_camera[:, :2] / np.where(depth > 0.1, depth, np.nan)[:, None]  # NaN: behind
+    uv *= (stereo.fx, stereo.fy)
+    uv += (stereo.cx, stereo.cy)
     margin = params.margin_px
-    inside = (
-        (uv[:, 0] >= -margin)
-        & (uv[:, 0] <= stereo.width - 1 + margin)
-        & (uv[:, 1] >= -margin)
-        & (uv[:, 1] <= stereo.height - 1 + margin)
+    u, v = uv[:, 0], uv[:, 1]
+    inside = np.flatnonzero(  # False for NaN
+        (u >= -margin)
+        & (u <= stereo.width - 1 + margin)
+        & (v >= -margin)
+        & (v <= stereo.height - 1 + margin)
     )
-    candidates, uv, depth = candidates[inside], uv[inside], points_camera[inside, 2]
-    order = np.lexsort((depth, -votes[candidates]))[: params.max_points]
+    # more votes first, then nearer: one sort key (depths capped far below the vote step)
+    key = np.minimum(depth[inside], 0.5 * VOTE_KEY_STEP_M) - VOTE_KEY_STEP_M * votes[inside]
+    order = inside[np.argsort(key, kind="stable")[: params.max_points]]
     return candidates[order], uv[order]
