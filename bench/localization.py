@@ -154,24 +154,42 @@ def run_orb(sequence, scale, images):
     return np.array(errors), np.array(rotations), np.array(times[1:])
 
 
-def run_slam(sequence, images, label):
-    """SLAM map on the even frames; its trajectory error and the odd frames' localization in it."""
+def run_slam(sequence, images, label, step: int = 2):
+    """SLAM map on every ``step``-th frame; its trajectory error and, from the even frames, the
+    odd frames' localization in it.
+
+    When the even frames lose track (at 320 px they are 1.6 m apart), the map is built again
+    from every frame and only its trajectory error is reported (the odd frames then built it).
+    """
     stereo = sequence.stereo.scaled(images[0][0].shape[1] / sequence.stereo.width)
     if label == "full":
         stereo = sequence.stereo
     scale = stereo.width / sequence.stereo.width
+    which = "the even frames" if step == 2 else "every frame"
     start = time.perf_counter()
     try:
         slam = build_map_by_slam(
-            ((i, *images[i]) for i in range(0, 51, 2)), stereo, kitti_slam_params(scale)
+            ((i, *images[i]) for i in range(0, 51, step)), stereo, kitti_slam_params(scale)
         )
     except SlamError as error:
-        print(f"slam[{label} {stereo.width}x{stereo.height}] on the even frames: {error}")
+        print(f"slam[{label} {stereo.width}x{stereo.height}] on {which}: {error}")
+        if step == 2:
+            run_slam(sequence, images, label, step=1)
         return
     elapsed = time.perf_counter() - start
     truth = sequence.poses[slam.frame_ids]
     trajectory = np.linalg.norm((truth[0] @ slam.poses)[:, :3, 3] - truth[:, :3, 3], axis=1)
     travelled = np.linalg.norm(np.diff(truth[:, :3, 3], axis=0), axis=1).sum()
+    summary = (
+        f"slam[{label} {stereo.width}x{stereo.height}] on {which}: {len(slam.keyframe_ids)} "
+        f"keyframes, {slam.prior_map.num_points} points, built in {elapsed:.1f} s (bundle "
+        f"adjustment {slam.timings_s['bundle_s']:.1f} s); trajectory error (first pose aligned) "
+        f"median {100 * np.median(trajectory):.1f} cm, max {100 * trajectory.max():.1f} cm over "
+        f"{travelled:.1f} m ({100 * trajectory.max() / travelled:.2f} %)"
+    )
+    if step != 2:
+        print(summary)
+        return
     localizer = StereoLocalizer(slam.prior_map, kitti_params(scale)[1], stereo)
     errors = []
     for frame in range(1, 51, 2):
@@ -179,13 +197,8 @@ def run_slam(sequence, images, label):
         truth_in_map = invert_transform(sequence.pose(0)) @ sequence.pose(frame)
         errors.append(pose_errors(result.transform_camera_to_world, truth_in_map)[0])
     print(
-        f"slam[{label} {stereo.width}x{stereo.height}]: {len(slam.keyframe_ids)} keyframes, "
-        f"{slam.prior_map.num_points} points, built in {elapsed:.1f} s (bundle adjustment "
-        f"{slam.timings_s['bundle_s']:.1f} s); trajectory error (first pose aligned) median "
-        f"{100 * np.median(trajectory):.1f} cm, max {100 * trajectory.max():.1f} cm over "
-        f"{travelled:.1f} m ({100 * trajectory.max() / travelled:.2f} %); odd frames localized "
-        f"in the SLAM map: median {100 * np.median(errors):.1f} cm, max "
-        f"{100 * np.max(errors):.1f} cm"
+        f"{summary}; odd frames localized in the SLAM map: median "
+        f"{100 * np.median(errors):.1f} cm, max {100 * np.max(errors):.1f} cm"
     )
 
 
