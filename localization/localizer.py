@@ -224,11 +224,9 @@ class StereoLocalizer:
     ) -> TrackResult:
         """Track the map around ``prediction``; with ``fast``, try the fast path first."""
         visibility = self._fast_visibility if fast else self.params.visibility
-        indices, uv = predict_visible_points(
-            self.map, prediction, self.stereo, visibility, self._visibility_cache
+        points_world, descriptors, uv = self._visible_landmarks(
+            prediction, visibility, self._visibility_cache
         )
-        points_world = self.map.points_world[indices]
-        descriptors = self.map.point_descriptors[indices]
         if fast:
             tracked = track_predicted(
                 frame,
@@ -245,11 +243,9 @@ class StereoLocalizer:
             if tracked.pose.success:
                 return tracked
             if visibility is not self.params.visibility:  # the two-pass path's own selection
-                indices, _ = predict_visible_points(
-                    self.map, prediction, self.stereo, self.params.visibility
+                points_world, descriptors, _ = self._visible_landmarks(
+                    prediction, self.params.visibility
                 )
-                points_world = self.map.points_world[indices]
-                descriptors = self.map.point_descriptors[indices]
         return track_landmarks(
             frame,
             tree.get(),
@@ -260,6 +256,17 @@ class StereoLocalizer:
             self.params.match,
             self.params.pose,
         )
+
+    def _visible_landmarks(
+        self,
+        prediction: np.ndarray,
+        visibility: VisibilityParams,
+        cache: VisibilityCache | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Map points predicted visible from ``prediction``: (L, 3) positions [m], (L, 16)
+        descriptors and (L, 2) projections [px]."""
+        indices, uv = predict_visible_points(self.map, prediction, self.stereo, visibility, cache)
+        return self.map.points_world[indices], self.map.point_descriptors[indices], uv
 
     def _track_previous(self, frame: Frame, tree: _LazyTree, prediction: np.ndarray) -> TrackResult:
         if self._previous is None:
