@@ -52,9 +52,11 @@ def kitti_params(
     )
     # the fast path's window covers the constant-velocity prediction's error (about 1-2 px at
     # 320 px wide, 4 times that at full resolution: measured); its RMS test is 3/4 of the inlier
-    # threshold (the two-pass path's inliers: 0.5-0.6 px at 320 px, 0.9-1.25 px at full); the
-    # points of the 2 nearest keyframes (not 4) suffice to it, at 0.1 ms less per frame at 320 px
-    # and no loss of accuracy (bench/localization.py)
+    # threshold (the two-pass path's inliers: 0.5-0.6 px at 320 px, 0.9-1.25 px at full); it
+    # tracks the points of the 2 nearest keyframes, not 4: a speed / accuracy trade, measured
+    # with this preset on bench/localization.py's clip: at 320 px 1.24 against 1.35 ms of pose
+    # per frame for a median of 3.43 against 2.85 cm; at full resolution 5.4 against 6.8 ms for
+    # the same 0.69 cm
     fast_track = PredictedTrackParams(
         enabled=True,
         radius_px=FAST_RADIUS_FULL_PX * max(scale, 0.25),

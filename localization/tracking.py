@@ -20,8 +20,9 @@ Levenberg–Marquardt from the prediction on all the matches, and a full refinem
 reprojection inliers; no RANSAC, no stereo depth and no second matching pass. Its pose is
 accepted only if it passes inlier tests at least as strict as the two-pass path's (more inliers,
 a larger inlier fraction, and an RMS bound); the caller falls back to :func:`track_landmarks`
-otherwise. On KITTI (``bench/localization.py``) it is at least as accurate as the two-pass
-path, at full resolution and at 320 px wide, at a fraction of its cost.
+otherwise. On KITTI (``bench/localization.py``, KITTI preset) it costs a fraction of the
+two-pass path, more accurate at full resolution (median 0.69 against 0.92 cm) and less at
+320 px wide (3.43 against 2.51 cm, within the 5 cm goal).
 """
 
 from __future__ import annotations
@@ -36,8 +37,7 @@ from localization.frame import Frame
 from localization.matching import FeatureGrid, FeatureIndex, MatchParams, match_in_window
 from localization.pose import PoseParams, PoseResult, estimate_pose, refine_pose
 from localization.pose_refinement import refine_pose_on_inliers
-
-MIN_DEPTH_M = 0.1  # [m] landmarks nearer to the camera plane are not matched nor inliers
+from localization.visibility import MIN_DEPTH_M, project_in_front
 
 
 @dataclass(frozen=True)
@@ -130,23 +130,6 @@ def _refused(
     return _result(pose, point_idx, feature_idx)
 
 
-def _project_front(
-    transform_camera_to_world: np.ndarray, points_world: np.ndarray, stereo: RectifiedStereo
-) -> np.ndarray:
-    """(L, 2) projections [px] of landmarks (L, 3) [m]; NaN rows for those not in front.
-
-    A landmark is in front if more than ``MIN_DEPTH_M`` ahead of the camera plane.
-    """
-    pose = transform_camera_to_world
-    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
-    depth = points_camera[:, 2:]
-    depth[depth <= MIN_DEPTH_M] = np.nan
-    uv = points_camera[:, :2] / depth
-    uv *= (stereo.fx, stereo.fy)
-    uv += (stereo.cx, stereo.cy)
-    return uv
-
-
 def _match_from_pose(
     transform_camera_to_world: np.ndarray,
     points_world: np.ndarray,
@@ -162,7 +145,7 @@ def _match_from_pose(
     Returns:
         (landmark indices, feature indices) of the matches, each (M,).
     """
-    uv = _project_front(transform_camera_to_world, points_world, stereo)
+    uv = project_in_front(transform_camera_to_world, points_world, stereo)[0]
     front = np.flatnonzero(np.isfinite(uv[:, 0]))
     point_idx, feature_idx = match_in_window(
         uv[front], descriptors[front], tree, frame.descriptors, radius_px, match
@@ -316,7 +299,7 @@ def track_predicted(
     min_ratio = max(fast.min_inlier_ratio, pose_params.min_inlier_ratio)
     landmarks = None
     if projected_uv is None:
-        projected_uv = _project_front(prediction, points_world, stereo)
+        projected_uv = project_in_front(prediction, points_world, stereo)[0]
         landmarks = np.flatnonzero(np.isfinite(projected_uv[:, 0]))
         projected_uv, descriptors = projected_uv[landmarks], descriptors[landmarks]
     grid = FeatureGrid(frame.uv, 2.0 * fast.radius_px)
@@ -382,7 +365,7 @@ def _reprojection_inliers(
     pose_params: PoseParams,
 ) -> np.ndarray:
     """(K,) mask of the points in front reprojecting within the inlier threshold [px]."""
-    error = _project_front(pose, points_world, stereo)
+    error = project_in_front(pose, points_world, stereo)[0]
     error -= uv
     error_sq = np.einsum("ki,ki->k", error, error)
     return error_sq < pose_params.inlier_threshold_px**2  # False for NaN (not in front)

@@ -16,6 +16,7 @@ from localization.camera import RectifiedStereo
 from localization.errors import ParameterError
 from localization.prior_map import PriorMap
 
+MIN_DEPTH_M = 0.1  # [m] points nearer to the camera plane are not visible (nor matched)
 VOTE_KEY_STEP_M = 1e6  # [m] sort-key step of one vote (depths beyond half of it tie)
 
 
@@ -86,6 +87,20 @@ class VisibilityCache:
         return self._value
 
 
+def project_in_front(
+    transform_camera_to_world: np.ndarray, points_world: np.ndarray, stereo: RectifiedStereo
+) -> tuple[np.ndarray, np.ndarray]:
+    """(L, 2) projections [px] and (L,) depths [m] of points (L, 3) [m] seen from a camera pose.
+
+    Both are NaN for a point not more than ``MIN_DEPTH_M`` ahead of the camera plane.
+    """
+    pose = transform_camera_to_world
+    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
+    depth = points_camera[:, 2]
+    depth[depth <= MIN_DEPTH_M] = np.nan  # NaN propagates through the projection
+    return stereo.project(points_camera), depth
+
+
 def voted_points(
     prior_map: PriorMap, keyframes: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -130,11 +145,7 @@ def predict_visible_points(
         candidates, votes, points_world = cache.voted_points(prior_map, keyframes)
     if candidates.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 2))
-    points_camera = (points_world - pose[:3, 3]) @ pose[:3, :3]
-    depth = points_camera[:, 2]
-    uv = points_camera[:, :2] / np.where(depth > 0.1, depth, np.nan)[:, None]  # NaN: behind
-    uv *= (stereo.fx, stereo.fy)
-    uv += (stereo.cx, stereo.cy)
+    uv, depth = project_in_front(pose, points_world, stereo)
     margin = params.margin_px
     u, v = uv[:, 0], uv[:, 1]
     inside = np.flatnonzero(  # False for NaN
