@@ -22,6 +22,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
+from localization import descriptor_kernels
 from localization.errors import ParameterError
 
 DESCRIPTOR_SIZE = 16
@@ -135,37 +136,61 @@ def describe(
                 f"descriptor parameters have {params.haar_px}: pass the same to haar_integral"
             )
     count = len(uv_level)
-    centre = np.rint(uv_level).astype(np.int64)
+    descriptors = np.zeros((count, DESCRIPTOR_SIZE), dtype=np.float32)
     if count == 0:
-        return np.zeros((0, DESCRIPTOR_SIZE), dtype=np.float32)
-    if len(integrals) == 1:
-        descriptors = _box_sums(integrals[0], centre, params)
-    else:
-        descriptors = np.empty((count, DESCRIPTOR_SIZE))
-        for index, integral in enumerate(integrals):
-            selected = np.flatnonzero(level == index)
-            if selected.size:
-                descriptors[selected] = _box_sums(integral, centre[selected], params)
-    norm = np.sqrt(np.einsum("ij,ij->i", descriptors, descriptors))
-    descriptors /= np.maximum(norm, 1e-12)[:, None]
-    return descriptors.astype(np.float32)
-
-
-def _box_sums(integral: HaarIntegral, centre: np.ndarray, params: DescriptorParams) -> np.ndarray:
-    """(M, 16) sub-region sums (row, column, channel; row-major) at (M, 2) integer centres."""
-    height, width = integral.shape
+        return descriptors
+    centre = np.rint(uv_level).astype(np.int64)
     step, half = params.subregion_px, params.haar_px // 2
-    reach = step + half  # the lookups stay inside the integral images
-    # (np.minimum / np.maximum: several times cheaper than np.clip on small arrays)
-    cols = np.minimum(np.maximum(centre[:, 0], reach), max(width - reach, reach))
-    rows = np.minimum(np.maximum(centre[:, 1], reach), max(height - reach, reach))
-    stride = width + 1
-    signed_flat, signed_matrix = _signed_flat_lookups(step, half, stride)
-    abs_flat = _abs_offsets(height, width, step)
-    centre_flat = rows * stride + cols
-    signed = np.take(integral.image_sums.reshape(-1), centre_flat[:, None] + signed_flat)
-    absolute = np.take(integral.abs_sums.reshape(-1), centre_flat[:, None] + abs_flat)
-    return signed @ signed_matrix + absolute @ _ABS_SUMS
+    for index, integral in enumerate(integrals):
+        rows = np.flatnonzero(level == index) if len(integrals) > 1 else np.arange(count)
+        if rows.size == 0:
+            continue
+        height, width = integral.shape
+        signed = _signed_sparse(step, half, width + 1)
+        absolute = _abs_sparse(height, width, step)
+        image_sums = integral.image_sums
+        if image_sums.dtype != np.int32:
+            image_sums = np.ascontiguousarray(image_sums, dtype=np.float64)
+        descriptor_kernels.describe_at(
+            image_sums,
+            np.ascontiguousarray(integral.abs_sums, dtype=np.float64),
+            np.ascontiguousarray(centre[rows]),
+            step + half,  # the lookups stay inside the integral images
+            *signed,
+            *absolute,
+            rows,
+            descriptors,
+        )
+    return descriptors
+
+
+def _to_sparse(
+    offsets: np.ndarray, matrix: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(K,) lookup offsets and their (K, 16) coefficient matrix in the kernel's sparse form: the
+    offsets, and the lookup, target and value of each non-zero coefficient (read only)."""
+    lookup, target = np.nonzero(matrix)
+    arrays = (
+        np.array(offsets, dtype=np.int64),
+        lookup.astype(np.int64),
+        target.astype(np.int64),
+        np.ascontiguousarray(matrix[lookup, target], dtype=np.float64),
+    )
+    for array in arrays:
+        array.flags.writeable = False
+    return arrays
+
+
+@lru_cache(maxsize=32)
+def _signed_sparse(step: int, half: int, stride: int) -> tuple[np.ndarray, ...]:
+    """:func:`_signed_flat_lookups` in the kernel's sparse form."""
+    return _to_sparse(*_signed_flat_lookups(step, half, stride))
+
+
+@lru_cache(maxsize=32)
+def _abs_sparse(height: int, width: int, step: int) -> tuple[np.ndarray, ...]:
+    """The |dx|, |dy| lookups (:func:`_abs_offsets`, ``_ABS_SUMS``) in the kernel's sparse form."""
+    return _to_sparse(_abs_offsets(height, width, step), _ABS_SUMS)
 
 
 def _box_coefficients(

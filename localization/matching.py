@@ -5,18 +5,18 @@ features within ``radius_px`` and keeps the one of smallest descriptor distance,
 threshold and clearly better than the runner-up. A feature claimed by several points goes to the
 closest descriptor. Everything is vectorized over points; descriptor distances are computed only
 for the candidates inside the window. The features may instead be indexed by a
-:class:`FeatureGrid` (buckets of a few pixels), which answers the window queries the same way and
-is cheaper to build and query for a few hundred features and small windows.
+:class:`FeatureGrid` (buckets of a few pixels, matched by a compiled loop), which gives the same
+matches and is cheaper to build and query for a few hundred features and small windows.
 """
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from localization import grid_kernels
 from localization.errors import ParameterError
 
 
@@ -56,12 +56,12 @@ class MatchParams:
 
 
 class FeatureGrid:
-    """Bucket index of 2-D feature positions for window queries (a k-d tree's alternative).
+    """Bucket index of 2-D feature positions for window matching (a k-d tree's alternative).
 
     The features are binned in square cells of ``cell_px``; a window query visits the cells the
-    window overlaps (2 × 2 for a radius of at most ``cell_px / 2``). Cheaper to build and to
-    query than a k-d tree for a few hundred features and windows of a few pixels; it answers
-    :func:`window_pairs` exactly like one.
+    window overlaps (2 × 2 for a radius of at most ``cell_px / 2``). Binning and matching run
+    compiled (:mod:`localization.grid_kernels`): cheaper than a k-d tree for a few hundred
+    features and windows of a few pixels, and :func:`match_in_window` answers the same.
 
     Attributes:
         data: (N, 2) feature positions [px].
@@ -73,90 +73,57 @@ class FeatureGrid:
         """Index (N, 2) positions [px] in cells of ``cell_px`` > 0 [px]."""
         if not cell_px > 0:
             raise ParameterError(f"FeatureGrid cell_px must be > 0 [px], got {cell_px}")
-        self.data = np.asarray(uv, dtype=float).reshape(-1, 2)
+        self.data = np.ascontiguousarray(np.asarray(uv, dtype=float).reshape(-1, 2))
+        if not np.isfinite(self.data).all():
+            raise ParameterError("FeatureGrid positions must be finite [px]")
         self.n = len(self.data)
         self.cell_px = float(cell_px)
-        self._u = np.ascontiguousarray(self.data[:, 0])  # 1-D gathers are much cheaper
-        self._v = np.ascontiguousarray(self.data[:, 1])
-        self._origin = (float(self._u.min()), float(self._v.min())) if self.n else (0.0, 0.0)
-        column = ((self._u - self._origin[0]) * (1.0 / self.cell_px)).astype(np.int64)
-        row = ((self._v - self._origin[1]) * (1.0 / self.cell_px)).astype(np.int64)
-        self._width = int(column.max()) + 1 if self.n else 0
-        self._height = int(row.max()) + 1 if self.n else 0
-        cell = row * self._width + column
-        self._order = np.argsort(cell, kind="stable")
-        total = self._width * self._height
-        counts = np.zeros(total + 1, dtype=np.int64)  # the last cell: empty, for misses
-        counts[:total] = np.bincount(cell, minlength=total)
-        self._counts = counts
-        self._starts = np.cumsum(counts) - counts
+        self._bins = grid_kernels.bin_features(self.data, self.cell_px) if self.n else None
 
-    def pairs(
-        self, uv: np.ndarray, radius_px: float, k: int
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Features closer than ``radius_px`` to each of (M, 2) positions, the ``k`` nearest.
-
-        Returns:
-            (rows, features, distance_sq): (P,) query row (ascending), feature index and
-            squared distance [px²] of each pair.
-        """
-        span = int(np.ceil(2.0 * radius_px / self.cell_px)) + 1  # cells a window overlaps
-        step_column, step_row = _cell_steps(span)
-        u, v = uv[:, 0], uv[:, 1]
-        scale = 1.0 / self.cell_px
-        low_column = np.floor((u - (self._origin[0] + radius_px)) * scale).astype(np.int64)
-        low_row = np.floor((v - (self._origin[1] + radius_px)) * scale).astype(np.int64)
-        column = low_column[:, None] + step_column  # (M, span²)
-        row = low_row[:, None] + step_row
-        valid = (column >= 0) & (column < self._width) & (row >= 0) & (row < self._height)
-        cell = row * self._width + column
-        cell[~valid] = len(self._counts) - 1
-        cell = cell.ravel()
-        counts = self._counts[cell]
-        ends = np.cumsum(counts)
-        total = int(ends[-1]) if len(ends) else 0
-        if total == 0:
+    def match(
+        self,
+        projected_uv: np.ndarray,
+        point_descriptors: np.ndarray,
+        feature_descriptors: np.ndarray,
+        radius_px: float,
+        params: MatchParams,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """See :func:`match_in_window` (the one-to-one matches, by ascending feature index)."""
+        if self.n == 0 or len(projected_uv) == 0:
             empty = np.zeros(0, dtype=np.int64)
-            return empty, empty.copy(), np.zeros(0)
-        slot = np.arange(total) + np.repeat(self._starts[cell] - (ends - counts), counts)
-        features = self._order[slot]
-        rows = np.repeat(np.arange(len(u)), counts.reshape(len(u), -1).sum(axis=1))
-        du = self._u[features] - u[rows]
-        dv = self._v[features] - v[rows]
-        distance_sq = du * du
-        distance_sq += dv * dv
-        near = distance_sq < radius_px * radius_px  # strict, as a k-d tree's upper bound
-        rows, features, distance_sq = rows[near], features[near], distance_sq[near]
-        per_row = np.bincount(rows, minlength=len(u))
-        if len(rows) and per_row.max() > k:  # keep the k nearest of the crowded windows
-            order = np.lexsort((distance_sq, rows))
-            rows, features, distance_sq = rows[order], features[order], distance_sq[order]
-            rank = np.arange(len(rows)) - np.repeat(np.cumsum(per_row) - per_row, per_row)
-            keep = rank < k
-            rows, features, distance_sq = rows[keep], features[keep], distance_sq[keep]
-        return rows, features, distance_sq
-
-
-@functools.cache
-def _cell_steps(span: int) -> tuple[np.ndarray, np.ndarray]:
-    """(span²,) column and row offsets of the cells of a span × span block (read only)."""
-    steps = np.arange(span)
-    column, row = np.tile(steps, span), np.repeat(steps, span)
-    column.flags.writeable = row.flags.writeable = False
-    return column, row
+            return empty, empty.copy()
+        order, starts, counts, origin_u, origin_v, width, height = self._bins
+        return grid_kernels.match_in_grid(
+            order,
+            starts,
+            counts,
+            origin_u,
+            origin_v,
+            self.cell_px,
+            width,
+            height,
+            self.data,
+            np.ascontiguousarray(feature_descriptors, dtype=np.float32),
+            np.ascontiguousarray(projected_uv, dtype=float),
+            np.ascontiguousarray(point_descriptors, dtype=np.float32),
+            float(radius_px),
+            int(params.candidates),
+            float(params.max_descriptor_distance),
+            float(params.ratio),
+        )
 
 
 FeatureIndex = cKDTree | FeatureGrid
 
 
 def window_pairs(
-    projected_uv: np.ndarray, feature_index: FeatureIndex, radius_px: float, k: int
+    projected_uv: np.ndarray, feature_index: cKDTree, radius_px: float, k: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """The ``k`` nearest features closer than ``radius_px`` to each projected point.
 
     Args:
         projected_uv: (M, 2) predicted positions of the points [px].
-        feature_index: k-d tree or :class:`FeatureGrid` over the (N, 2) feature positions.
+        feature_index: k-d tree over the (N, 2) feature positions.
         radius_px: Search window radius [px].
         k: Nearest-neighbour limit per point [-].
 
@@ -168,9 +135,6 @@ def window_pairs(
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty.copy()
     k = min(k, count)
-    if isinstance(feature_index, FeatureGrid):
-        rows, features, _ = feature_index.pairs(projected_uv, radius_px, k)
-        return rows, features
     _, neighbours = feature_index.query(projected_uv, k=k, distance_upper_bound=radius_px)
     neighbours = neighbours.reshape(len(projected_uv), k)
     rows, slots = np.nonzero(neighbours < count)  # row-major: by point, then nearest first
@@ -246,6 +210,10 @@ def match_in_window(
     Returns:
         (point_index, feature_index): two (C,) int arrays of one-to-one matches.
     """
+    if isinstance(feature_index, FeatureGrid):
+        return feature_index.match(
+            projected_uv, point_descriptors, feature_descriptors, radius_px, params
+        )
     rows, features = window_pairs(projected_uv, feature_index, radius_px, params.candidates)
     similarity = np.einsum("pd,pd->p", feature_descriptors[features], point_descriptors[rows])
     distance = np.sqrt(np.maximum(2.0 - 2.0 * similarity, 0.0))

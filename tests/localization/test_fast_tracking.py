@@ -22,7 +22,6 @@ from localization.matching import (
     MatchParams,
     match_in_window,
     select_matches,
-    window_pairs,
 )
 from localization.pose import PoseParams, PoseResult
 from localization.pose_refinement import refine_pose
@@ -198,7 +197,7 @@ def test_fast_path_uses_given_projections_like_its_own():
     np.testing.assert_array_equal(own.point_index, with_uv.point_index)
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(
     seed=st.integers(0, 10_000),
     radius_px=st.floats(0.5, 20.0),
@@ -206,25 +205,34 @@ def test_fast_path_uses_given_projections_like_its_own():
     k=st.integers(1, 8),
     integer_positions=st.booleans(),
 )
-def test_grid_window_pairs_equal_the_kd_trees(seed, radius_px, cell_factor, k, integer_positions):
+def test_grid_matches_equal_the_kd_trees(seed, radius_px, cell_factor, k, integer_positions):
+    """The compiled grid matcher against the numpy k-d tree path (an independent reference)."""
     rng = np.random.default_rng(seed)
     features = rng.uniform(0, 120, (int(rng.integers(1, 250)), 2))
     if integer_positions:  # corners sit on pixels: many equal distances
         features = np.unique(np.round(features), axis=0)
-    queries = rng.uniform(-15, 135, (int(rng.integers(0, 300)), 2))
+    descriptors = rng.normal(size=(len(features), 16)).astype(np.float32)
+    descriptors /= np.linalg.norm(descriptors, axis=1, keepdims=True)
+    count = int(rng.integers(0, 300))
+    source = rng.integers(0, len(features), count)
+    queries = features[source] + rng.normal(0, radius_px / 2, (count, 2))
+    noisy = descriptors[source] + rng.normal(0, 0.1, (count, 16)).astype(np.float32)
+    noisy /= np.linalg.norm(noisy, axis=1, keepdims=True)
+    params = MatchParams(candidates=k)
+    by_tree = match_in_window(queries, noisy, cKDTree(features), descriptors, radius_px, params)
     grid = FeatureGrid(features, cell_factor * radius_px)
-    rows_tree, features_tree = window_pairs(queries, cKDTree(features), radius_px, k)
-    rows_grid, features_grid = window_pairs(queries, grid, radius_px, k)
-    np.testing.assert_array_equal(rows_grid, rows_tree)
-    # same pairs per query (the order among equidistant features may differ)
-    key_tree = np.sort(rows_tree * 10_000 + features_tree)
-    key_grid = np.sort(rows_grid * 10_000 + features_grid)
+    by_grid = match_in_window(queries, noisy, grid, descriptors, radius_px, params)
     if integer_positions and k < 8:  # a k-limit tie may keep either of two equidistant ones
-        distance = np.linalg.norm(features[features_grid] - queries[rows_grid], axis=1)
-        expected = np.linalg.norm(features[features_tree] - queries[rows_tree], axis=1)
-        np.testing.assert_allclose(np.sort(distance), np.sort(expected))
+        point, feature = by_grid
+        assert len(np.unique(feature)) == len(feature)
+        offset = np.linalg.norm(features[feature] - queries[point], axis=1)
+        assert np.all(offset < radius_px)
+        similarity = np.einsum("ij,ij->i", descriptors[feature], noisy[point])
+        assert np.all(np.sqrt(np.maximum(2 - 2 * similarity, 0)) <= params.max_descriptor_distance)
+        assert abs(len(point) - len(by_tree[0])) <= max(2, len(point) // 10)
     else:
-        np.testing.assert_array_equal(key_grid, key_tree)
+        np.testing.assert_array_equal(by_grid[1], by_tree[1])
+        np.testing.assert_array_equal(by_grid[0], by_tree[0])
 
 
 def test_grid_matches_like_the_kd_tree():
@@ -241,14 +249,22 @@ def test_grid_matches_like_the_kd_tree():
     assert len(by_tree[0]) > 100
 
 
-def test_empty_grid_and_queries_give_no_pairs():
+def test_empty_grid_and_queries_give_no_matches():
+    params = MatchParams()
+    descriptors = np.ones((5, 16), dtype=np.float32) / 4.0
     grid = FeatureGrid(np.zeros((0, 2)), 4.0)
-    rows, features = window_pairs(np.ones((3, 2)), grid, 2.0, 4)
-    assert rows.size == 0 and features.size == 0
-    rows, features = window_pairs(np.zeros((0, 2)), FeatureGrid(np.ones((5, 2)), 4.0), 2.0, 4)
-    assert rows.size == 0 and features.size == 0
+    point, feature = grid.match(np.ones((3, 2)), descriptors[:3], descriptors[:0], 2.0, params)
+    assert point.size == 0 and feature.size == 0
+    grid = FeatureGrid(np.ones((5, 2)), 4.0)
+    point, feature = grid.match(np.zeros((0, 2)), descriptors[:0], descriptors, 2.0, params)
+    assert point.size == 0 and feature.size == 0
+    # a NaN projection (a point behind the camera) matches nothing
+    point, feature = grid.match(np.full((2, 2), np.nan), descriptors[:2], descriptors, 2.0, params)
+    assert point.size == 0
     with pytest.raises(ParameterError, match="cell_px"):
         FeatureGrid(np.ones((5, 2)), 0.0)
+    with pytest.raises(ParameterError, match="finite"):
+        FeatureGrid(np.array([[1.0, np.nan]]), 4.0)
 
 
 def test_select_matches_applies_the_ratio_test_and_one_point_per_feature():

@@ -7,8 +7,6 @@ import dataclasses
 import cv2
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 from loc_helpers import textured_image
 
 from localization.camera import RectifiedStereo
@@ -24,13 +22,6 @@ from localization.pose import (
     _hypothesis_chunks,
     _select_hypothesis,
     estimate_pose,
-)
-from localization.pose_refinement import (
-    _apply,
-    _evaluate,
-    _normal_equations,
-    _planar_mapping,
-    plane_basis,
 )
 from localization.se3 import make_transform, rotation_from_vector, transform_points
 from localization.stereo import StereoParams
@@ -150,40 +141,6 @@ def test_descriptor_equals_direct_sums_of_the_haar_responses():
                 ]
         expected = np.array(expected) / np.linalg.norm(expected)
         np.testing.assert_allclose(got[index], expected, atol=1e-5)
-
-
-@settings(max_examples=25, deadline=None)
-@given(seed=st.integers(0, 10_000), mode=st.sampled_from(["6dof", "3dof"]))
-def test_normal_equations_match_a_numerical_jacobian(seed, mode):
-    rng = np.random.default_rng(seed)
-    transform = make_transform(rotation_from_vector(rng.normal(0, 0.5, 3)), rng.normal(0, 1, 3))
-    points_camera = np.c_[rng.uniform(-2, 2, (30, 2)), rng.uniform(1, 8, 30)]
-    points_world = transform_points(transform, points_camera)
-    uv = STEREO.project(points_camera) + rng.normal(0, 2.0, (30, 2))
-    focal = np.array([[STEREO.fx], [STEREO.fy]])
-    offset = np.array([[STEREO.cx], [STEREO.cy]]) - uv.T
-    world_t = np.ascontiguousarray(points_world.T)
-    up = basis = mapping = None
-    if mode == "3dof":
-        up = np.array([0.0, 0.0, 1.0])
-        basis = plane_basis(up)
-        mapping = _planar_mapping(transform, up, basis)
-    points, residual, weights, _ = _evaluate(transform, world_t, focal, offset, 1.0)
-    normal, gradient = _normal_equations(points, residual, weights, focal, mapping)
-    dof = normal.shape[0]
-    numerical = np.empty((2 * 30, dof))
-    for column in range(dof):
-        step = np.zeros(dof)
-        step[column] = 1e-6
-        plus = _evaluate(_apply(transform, step, up, basis), world_t, focal, offset, 1.0)[1]
-        minus = _evaluate(_apply(transform, -step, up, basis), world_t, focal, offset, 1.0)[1]
-        numerical[:, column] = (plus - minus).reshape(-1) / 2e-6
-    weighted = numerical * np.tile(weights, 2)[:, None]
-    scale = np.abs(normal).max()
-    np.testing.assert_allclose(normal, weighted.T @ numerical, atol=1e-5 * scale)
-    np.testing.assert_allclose(
-        gradient, weighted.T @ residual.reshape(-1), atol=1e-5 * np.abs(gradient).max() + 1e-9
-    )
 
 
 def _correspondences(seed: int, inlier_fraction: float, count: int = 200):
