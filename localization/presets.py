@@ -53,15 +53,14 @@ def kitti_params(
     # the fast path's window covers the constant-velocity prediction's error (about 1-2 px at
     # 320 px wide, 4 times that at full resolution: measured); its RMS test is 3/4 of the inlier
     # threshold (the two-pass path's inliers: 0.5-0.6 px at 320 px, 0.9-1.25 px at full); it
-    # tracks the points of the 2 nearest keyframes, not 4: a speed / accuracy trade, measured
-    # with this preset on bench/localization.py's clip: at 320 px 1.24 against 1.35 ms of pose
-    # per frame for a median of 3.43 against 2.85 cm; at full resolution 5.4 against 6.8 ms for
-    # the same 0.69 cm
+    # tracks the points of the visibility's 4 nearest keyframes: with the compiled refinement
+    # and matching, 2 keyframes would save only 0.03-0.05 ms of the 0.45 ms of pose per frame at
+    # 320 px for a median of 3.43 against 2.85 cm (0.2-0.3 ms of 1.5 ms at full resolution for
+    # the same 0.69 cm; measured on bench/localization.py's clip)
     fast_track = PredictedTrackParams(
         enabled=True,
         radius_px=FAST_RADIUS_FULL_PX * max(scale, 0.25),
         max_rms_px=0.75 * pose.inlier_threshold_px,
-        num_keyframes=FAST_KEYFRAMES,
     )
     mapping = MappingParams(frontend=frontend, match=match)
     localizer = LocalizerParams(frontend=frontend, match=match, pose=pose, fast_track=fast_track)
@@ -72,13 +71,13 @@ def kitti_params(
 
 
 FAST_RADIUS_FULL_PX = 16.0  # fast-path window radius on full-resolution KITTI images [px]
-FAST_KEYFRAMES = 2  # nearest keyframes whose points the fast path tracks on KITTI [-]
-#: ``cornerSubPix`` iterations on KITTI, a speed / accuracy trade measured on the bench's clip:
-#: one step instead of ten makes the 320 px localizer 25 % faster (the detector's time halves)
-#: for a median error of 3.43 instead of 3.11 cm there, and 0.69 instead of 0.74 cm at full
-#: resolution. On synthetic corners with known positions one step has a larger median error
-#: (0.17 against 0.11 px) and a smaller p90 (0.34 against 0.38 px). The indoor preset keeps the
-#: default 10: one step there worsened the demo's final error on 2 of 3 seeds.
+#: ``cornerSubPix`` iterations on KITTI, measured on the bench's clip: one step instead of ten
+#: makes the 320 px localizer about 25 % faster (1.3-1.9 against 1.8-2.5 ms per frame, the
+#: detector's time halves) for a median error of 2.85 instead of 3.49 cm there (max 7.9 against
+#: 6.5 cm), and 0.69 instead of 0.78 cm at full resolution. On synthetic corners with known
+#: positions one step has a larger median error (0.17 against 0.11 px) and a smaller p90 (0.34
+#: against 0.38 px). The indoor preset keeps the default 10: one step there worsened the demo's
+#: final error on 2 of 3 seeds.
 KITTI_SUBPIXEL_ITERATIONS = 1
 VO_LANDMARKS = 250  # previous-frame features used by visual odometry (on demand) [-]
 INDOOR_FIRST_PASS_POINTS = 300  # landmarks of tracking's wide first pass indoors (on demand) [-]

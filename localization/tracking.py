@@ -22,7 +22,7 @@ accepted only if it passes inlier tests at least as strict as the two-pass path'
 a larger inlier fraction, and an RMS bound); the caller falls back to :func:`track_landmarks`
 otherwise. On KITTI (``bench/localization.py``, KITTI preset) it costs a fraction of the
 two-pass path, more accurate at full resolution (median 0.69 against 0.92 cm) and less at
-320 px wide (3.43 against 2.51 cm, within the 5 cm goal).
+320 px wide (2.85 against 2.51 cm, within the 5 cm goal).
 """
 
 from __future__ import annotations
