@@ -4,10 +4,11 @@ BFMatcher + solvePnPRansac(SQPnP) + solvePnPRefineLM) on the same frames in the 
 
 The 320 px rate and its ratio to ORB are medians over passes that localize each frame with sotnav
 and right after with ORB (:func:`compare_rates`). sotnav runs
-its default localizer (front end on demand, block-matching depth, the prediction-guided fast path
-on frames following a tracked one), and for reference the two-pass path alone, the eager front end
-and the epipolar depth; "depth" in the per-stage times is included in "pose" on demand (the depths
-are computed while tracking; the fast path computes none).
+its default localizer (front end on demand, the preset's depth ``KITTI_DEPTH_METHOD``, the
+prediction-guided fast path on frames following a tracked one), and for reference the two-pass
+path alone, the eager front end and the other depth method; "depth" in the per-stage times is
+included in "pose" on demand (the depths are computed while tracking; the fast path computes
+none).
 
 Run: ``.venv/bin/python bench/localization.py [--data DIR]`` (one core: the script sets
 ``OMP_NUM_THREADS`` / ``OPENBLAS_NUM_THREADS`` to 1 unless given, and ``cv2.setNumThreads(1)``).
@@ -37,7 +38,7 @@ from localization.errors import SlamError  # noqa: E402
 from localization.kitti import KittiSequence  # noqa: E402
 from localization.localizer import StereoLocalizer  # noqa: E402
 from localization.mapping import build_map_from_poses  # noqa: E402
-from localization.presets import kitti_params, kitti_slam_params  # noqa: E402
+from localization.presets import KITTI_DEPTH_METHOD, kitti_params, kitti_slam_params  # noqa: E402
 from localization.se3 import invert_transform, make_transform, pose_errors  # noqa: E402
 from localization.slam import build_map_by_slam  # noqa: E402
 
@@ -213,7 +214,7 @@ def compare_rates(sequence, scale, images, repeats):
     """
     rates, ratios = [], []
     for _ in range(repeats):
-        ours = sotnav_frames(sequence, scale, images, "block_matching")
+        ours = sotnav_frames(sequence, scale, images, KITTI_DEPTH_METHOD)
         theirs = orb_frames(sequence, scale, images)
         times_ours, times_orb = [], []
         for (frame, result, _), (other, seconds, _) in zip(ours, theirs, strict=True):
@@ -241,11 +242,12 @@ def main() -> None:
     for label, scale in (("full", 1.0), ("320", WIDTH_320 / sequence.stereo.width)):
         stereo = sequence.stereo.scaled(scale) if scale != 1.0 else sequence.stereo
         images = {i: _resized(sequence, i, (stereo.width, stereo.height)) for i in range(51)}
+        other = "block_matching" if KITTI_DEPTH_METHOD == "epipolar" else "epipolar"
         for method, on_demand, fast_path in (
-            ("block_matching", True, True),
-            ("block_matching", True, False),
-            ("block_matching", False, True),
-            ("epipolar", True, True),
+            (KITTI_DEPTH_METHOD, True, True),
+            (KITTI_DEPTH_METHOD, True, False),
+            (KITTI_DEPTH_METHOD, False, True),
+            (other, True, True),
         ):
             err, rot, times, stages = run_sotnav(
                 sequence, scale, images, method, on_demand, fast_path
@@ -263,7 +265,7 @@ def main() -> None:
                 f"(median ms per stage: {per_stage}; fast path on "
                 f"{stages['fast_path_frames']} of {len(err)} frames)"
             )
-            if method == "block_matching" and on_demand and fast_path:
+            if method == KITTI_DEPTH_METHOD and on_demand and fast_path:
                 figures[label] = (np.median(err), 1 / np.median(times))
         err, rot, times = run_orb(sequence, scale, images)
         print(

@@ -16,23 +16,24 @@ from localization.tracking import PredictedTrackParams
 
 
 def kitti_params(
-    scale: float = 1.0, depth_method: str = "block_matching", on_demand: bool = True
+    scale: float = 1.0, depth_method: str | None = None, on_demand: bool = True
 ) -> tuple[MappingParams, LocalizerParams]:
     """Mapping and localization parameters for KITTI images resized by ``scale`` [-].
 
     Full resolution (1226 × 370 px) uses three pyramid levels and 1200 corners; about 320 px wide
     (scale ≈ 0.26) uses two levels and 500 corners. Windows and thresholds scale with the image.
     KITTI's world frame is the first camera's optical frame, so "up" is −y. ``depth_method`` is
-    the mapping's and the localizer's. With ``on_demand`` the localizer computes depths only when
-    tracking needs them (block matching: once per frame, when the first is asked for) and VO uses
+    the mapping's and the localizer's (None: ``KITTI_DEPTH_METHOD``, see there). With
+    ``on_demand`` the localizer computes depths only when tracking needs them (block matching:
+    once per frame, when the first is asked for; epipolar: per feature) and VO uses
     ``VO_LANDMARKS`` previous features; the sub-pixel refinement stays eager (deferring it loses
-    matches on KITTI's 320 × 97 px images) and so does sparse epipolar depth (it re-localizes
-    less reliably than block matching on this clip). Without, it runs the mapping's front end.
+    matches on KITTI's 320 × 97 px images). Without, it runs the mapping's front end.
     ``cornerSubPix`` runs ``KITTI_SUBPIXEL_ITERATIONS`` iteration(s) per corner (see there).
     Either way, a frame following a tracked one takes the fast path
     (:func:`localization.tracking.track_predicted`) unless its tests fail.
     """
     full = scale >= 0.75
+    depth_method = KITTI_DEPTH_METHOD if depth_method is None else depth_method
     frontend = FrontendParams(
         features=FeatureParams(
             num_levels=3 if full else 2,
@@ -54,9 +55,9 @@ def kitti_params(
     # 320 px wide, 4 times that at full resolution: measured); its RMS test is 3/4 of the inlier
     # threshold (the two-pass path's inliers: 0.5-0.6 px at 320 px, 0.9-1.25 px at full); it
     # tracks the points of the visibility's 4 nearest keyframes: with the compiled refinement
-    # and matching, 2 keyframes would save only 0.03-0.05 ms of the 0.45 ms of pose per frame at
-    # 320 px for a median of 3.43 against 2.85 cm (0.2-0.3 ms of 1.5 ms at full resolution for
-    # the same 0.69 cm; measured on bench/localization.py's clip)
+    # and matching, 2 keyframes would save only 0.03-0.06 ms of the 0.55-0.65 ms of pose per
+    # frame at 320 px for a median of 2.16 against 1.88 cm (at full resolution 0.35 of 1.6 ms,
+    # for 0.78 against 0.80 cm; measured on bench/localization.py's clip)
     fast_track = PredictedTrackParams(
         enabled=True,
         radius_px=FAST_RADIUS_FULL_PX * max(scale, 0.25),
@@ -71,13 +72,22 @@ def kitti_params(
 
 
 FAST_RADIUS_FULL_PX = 16.0  # fast-path window radius on full-resolution KITTI images [px]
+#: Feature depth on KITTI, measured on the bench's clip (map from the even frames, the odd ones
+#: localized): the sparse epipolar search is the faster one where depth is computed (0.85
+#: against 1.2 ms per frame at 320 px, 14 against 30 ms at full resolution; SLAM at full
+#: resolution 7.9 against 13.9 s) and about as accurate: localization at 320 px 1.88 / 5.00 cm
+#: median / max against 2.85 / 7.88 cm, at full resolution 0.80 / 4.17 against 0.69 / 8.06 cm;
+#: the SLAM map at full resolution drifts 0.74 % against 0.99 % (max 44 against 59 cm), at
+#: 320 px (every frame) 1.66 % against 1.25 % (median 40 against 45 cm). Its maps hold fewer
+#: points (1919 against 2711 at 320 px), so a fast-path frame costs the same with either.
+KITTI_DEPTH_METHOD = "epipolar"
 #: ``cornerSubPix`` iterations on KITTI, measured on the bench's clip: one step instead of ten
-#: makes the 320 px localizer about 25 % faster (1.3-1.9 against 1.8-2.5 ms per frame, the
-#: detector's time halves) for a median error of 2.85 instead of 3.49 cm there (max 7.9 against
-#: 6.5 cm), and 0.69 instead of 0.78 cm at full resolution. On synthetic corners with known
-#: positions one step has a larger median error (0.17 against 0.11 px) and a smaller p90 (0.34
-#: against 0.38 px). The indoor preset keeps the default 10: one step there worsened the demo's
-#: final error on 2 of 3 seeds.
+#: makes the 320 px localizer about 25 % faster (2.0 against 2.6 ms per frame on a slow spell of
+#: the host, the detector's time halves) for a median error of 1.88 instead of 2.79 cm there
+#: (max 5.0 against 4.9 cm), and 0.80 instead of 0.82 cm at full resolution. On synthetic
+#: corners with known positions one step has a larger median error (0.17 against 0.11 px) and a
+#: smaller p90 (0.34 against 0.38 px). The indoor preset keeps the default 10: one step there
+#: worsened the demo's final error on 2 of 3 seeds.
 KITTI_SUBPIXEL_ITERATIONS = 1
 VO_LANDMARKS = 250  # previous-frame features used by visual odometry (on demand) [-]
 INDOOR_FIRST_PASS_POINTS = 300  # landmarks of tracking's wide first pass indoors (on demand) [-]

@@ -10,8 +10,10 @@ Two methods, selected by ``StereoParams.method``:
 
 ``bench/localization.py`` measures both on KITTI (one core, shared machine): at 320 × 97 px the
 epipolar search takes 0.85 ms per frame against 1.2 ms for block matching (14 vs 30 ms at full
-resolution) and localizes at least as accurately, but it accepts fewer features (the map built
-with it has less than half the points), so block matching stays the default.
+resolution) and localizes about as accurately (better at 320 px); it accepts fewer features
+(its maps hold fewer points). The KITTI preset takes it (``presets.KITTI_DEPTH_METHOD``, with
+the figures); ``StereoParams``' own default stays block matching, which the indoor preset's
+mapping uses.
 """
 
 from __future__ import annotations

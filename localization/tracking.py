@@ -21,8 +21,8 @@ reprojection inliers; no RANSAC, no stereo depth and no second matching pass. It
 accepted only if it passes inlier tests at least as strict as the two-pass path's (more inliers,
 a larger inlier fraction, and an RMS bound); the caller falls back to :func:`track_landmarks`
 otherwise. On KITTI (``bench/localization.py``, KITTI preset) it costs a fraction of the
-two-pass path, more accurate at full resolution (median 0.69 against 0.92 cm) and less at
-320 px wide (2.85 against 2.51 cm, within the 5 cm goal).
+two-pass path and is the more accurate one: median 0.80 against 0.93 cm at full resolution,
+1.88 against 2.54 cm at 320 px wide.
 """
 
 from __future__ import annotations
