@@ -146,6 +146,12 @@ def describe(
         if rows.size == 0:
             continue
         height, width = integral.shape
+        if min(height, width) < 2 * (step + half):
+            # the compiled lookups do not check bounds: refuse a level smaller than the window
+            raise ParameterError(
+                f"level {index} is {width} x {height} px, smaller than the descriptor window "
+                f"({2 * (step + half)} px): drop the level or use a smaller subregion_px"
+            )
         signed = _signed_sparse(step, half, width + 1)
         absolute = _abs_sparse(height, width, step)
         image_sums = integral.image_sums

@@ -27,7 +27,7 @@ _OUT = types.float32[:, ::1]
 _NORM_FLOOR = 1e-12  # flat windows keep an all-zero descriptor [-]
 
 
-def _signature(image_sums):
+def _signature(image_sums: types.Array) -> tuple:
     """Argument types of :func:`describe_at` for an image-integral type."""
     table = (_CONST_IDX, _CONST_IDX, _CONST_IDX, _CONST_COEF)  # offsets, lookup, target, value
     return (image_sums, _ABS, _CENTRES, _I8, *table, *table, _IDX, _OUT)
@@ -39,21 +39,21 @@ def _signature(image_sums):
     nogil=True,
 )
 def describe_at(
-    image_sums,
-    abs_sums,
-    centres,
-    reach,
-    signed_offsets,
-    signed_lookup,
-    signed_target,
-    signed_value,
-    abs_offsets,
-    abs_lookup,
-    abs_target,
-    abs_value,
-    rows,
-    out,
-):
+    image_sums: np.ndarray,
+    abs_sums: np.ndarray,
+    centres: np.ndarray,
+    reach: int,
+    signed_offsets: np.ndarray,
+    signed_lookup: np.ndarray,
+    signed_target: np.ndarray,
+    signed_value: np.ndarray,
+    abs_offsets: np.ndarray,
+    abs_lookup: np.ndarray,
+    abs_target: np.ndarray,
+    abs_value: np.ndarray,
+    rows: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """Write the unit descriptors of features at integer centres into rows of ``out``.
 
     Args:

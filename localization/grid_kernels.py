@@ -28,7 +28,7 @@ _IDX = types.int64[::1]
 
 
 @nb.njit((_UV, _F8), cache=True, nogil=True)
-def bin_features(uv, cell_px):
+def bin_features(uv: np.ndarray, cell_px: float) -> tuple:
     """Counting sort of (N, 2) positions [px] into cells of ``cell_px`` [px] (N ≥ 1).
 
     Cells are row-major from the smallest (u, v); the features of a cell keep their order.
@@ -80,23 +80,23 @@ def bin_features(uv, cell_px):
     nogil=True,
 )
 def match_in_grid(
-    order,
-    starts,
-    counts,
-    origin_u,
-    origin_v,
-    cell_px,
-    width,
-    height,
-    feature_uv,
-    feature_descriptors,
-    projected_uv,
-    point_descriptors,
-    radius_px,
-    k,
-    max_distance,
-    ratio,
-):
+    order: np.ndarray,
+    starts: np.ndarray,
+    counts: np.ndarray,
+    origin_u: float,
+    origin_v: float,
+    cell_px: float,
+    width: int,
+    height: int,
+    feature_uv: np.ndarray,
+    feature_descriptors: np.ndarray,
+    projected_uv: np.ndarray,
+    point_descriptors: np.ndarray,
+    radius_px: float,
+    k: int,
+    max_distance: float,
+    ratio: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """One-to-one matches of projected points to the binned features in their windows.
 
     Each point considers its ``k`` nearest features strictly within ``radius_px`` (ties: scan

@@ -36,7 +36,16 @@ _DAMPING_FLOOR = 1e-9  # added to the normal matrix diagonal before damping it [
 
 
 @nb.njit((_M, _M, _M, _V, _F8, _M, _M, _V), cache=True, nogil=True)
-def evaluate(transform, points_world, offset, focal, huber_px, points, residual, weights):
+def evaluate(
+    transform: np.ndarray,
+    points_world: np.ndarray,
+    offset: np.ndarray,
+    focal: np.ndarray,
+    huber_px: float,
+    points: np.ndarray,
+    residual: np.ndarray,
+    weights: np.ndarray,
+) -> float:
     """Residuals and Huber IRLS weights of ``world_M_camera``, written into the outputs.
 
     Args:
@@ -78,7 +87,14 @@ def evaluate(transform, points_world, offset, focal, huber_px, points, residual,
 
 
 @nb.njit((_M, _M, _V, _V, _M, _V), cache=True, nogil=True)
-def normal_equations_6dof(points, residual, weights, focal, normal, gradient):
+def normal_equations_6dof(
+    points: np.ndarray,
+    residual: np.ndarray,
+    weights: np.ndarray,
+    focal: np.ndarray,
+    normal: np.ndarray,
+    gradient: np.ndarray,
+) -> None:
     """Weighted 6-DoF normal matrix and gradient of the residuals, written into the outputs.
 
     The analytic Jacobian of the right perturbation ξ = (v, ω): for a camera point (x, y, 1/z),
@@ -120,7 +136,7 @@ def normal_equations_6dof(points, residual, weights, focal, normal, gradient):
 
 
 @nb.njit((_M, _V, _M), cache=True, nogil=True)
-def planar_mapping(transform, up, basis):
+def planar_mapping(transform: np.ndarray, up: np.ndarray, basis: np.ndarray) -> np.ndarray:
     """(6, 3) right perturbation (v, ω) of a 3-DoF step (planar translation, yaw about up).
 
     ``t + basis · s`` is ``t + R v`` with ``v = Rᵀ basis s``, and ``exp(θ up) R`` is
@@ -146,7 +162,18 @@ def planar_mapping(transform, up, basis):
 
 
 @nb.njit(cache=True, nogil=True)
-def _linearize(transform, points, residual, weights, focal, up, basis, planar, normal6, gradient6):
+def _linearize(
+    transform: np.ndarray,
+    points: np.ndarray,
+    residual: np.ndarray,
+    weights: np.ndarray,
+    focal: np.ndarray,
+    up: np.ndarray,
+    basis: np.ndarray,
+    planar: bool,
+    normal6: np.ndarray,
+    gradient6: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Normal equations (dof, dof) and gradient (dof,) at ``transform``, and the 3-DoF mapping
     (a (6, 3) array; unused in 6-DoF)."""
     normal_equations_6dof(points, residual, weights, focal, normal6, gradient6)
@@ -165,7 +192,7 @@ def _linearize(transform, points, residual, weights, focal, up, basis, planar, n
 
 
 @nb.njit(cache=True, nogil=True)
-def _cholesky_solve(matrix, rhs):
+def _cholesky_solve(matrix: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, bool]:
     """Solution of ``matrix x = rhs`` for a symmetric positive-definite (n, n) matrix, and
     whether it is (numerically) positive definite."""
     n = matrix.shape[0]
@@ -198,7 +225,7 @@ def _cholesky_solve(matrix, rhs):
 
 
 @nb.njit((_V,), cache=True, nogil=True)
-def so3_exp(omega):
+def so3_exp(omega: np.ndarray) -> np.ndarray:
     """(3, 3) rotation ``exp([ω]×)`` of a (3,) rotation vector [rad] (Rodrigues' formula; the
     second-order Taylor series below 1e-8 rad)."""
     theta_sq = omega[0] * omega[0] + omega[1] * omega[1] + omega[2] * omega[2]
@@ -222,7 +249,7 @@ def so3_exp(omega):
 
 
 @nb.njit(cache=True, nogil=True)
-def _rotate(rotation, transform, out, left):
+def _rotate(rotation: np.ndarray, transform: np.ndarray, out: np.ndarray, left: bool) -> None:
     """``out[:3, :3] = rotation @ R`` (``left``) or ``R @ rotation``, R = ``transform[:3, :3]``."""
     for i in range(3):
         for j in range(3):
@@ -236,7 +263,9 @@ def _rotate(rotation, transform, out, left):
 
 
 @nb.njit((_M, _V, _V, _M, types.boolean), cache=True, nogil=True)
-def apply_step(transform, step, up, basis, planar):
+def apply_step(
+    transform: np.ndarray, step: np.ndarray, up: np.ndarray, basis: np.ndarray, planar: bool
+) -> np.ndarray:
     """``world_M_camera`` after a step: 6-DoF ``T · exp(ξ)`` (ξ = (v, ω), (6,)), or 3-DoF
     (s1, s2, θ) ``(exp(θ up) R, t + basis · s)`` ((3,)); a new (4, 4) array."""
     updated = transform.copy()
@@ -262,23 +291,23 @@ def apply_step(transform, step, up, basis, planar):
     nogil=True,
 )
 def levenberg_marquardt(
-    transform,
-    points_world,
-    offset,
-    focal,
-    huber_px,
-    up,
-    basis,
-    planar,
-    iterations,
-    predictive,
-    linearize_last,
-    cost_ratio,
-):
+    transform: np.ndarray,
+    points_world: np.ndarray,
+    offset: np.ndarray,
+    focal: np.ndarray,
+    huber_px: float,
+    up: np.ndarray,
+    basis: np.ndarray,
+    planar: bool,
+    iterations: int,
+    predictive: bool,
+    linearize_last: bool,
+    cost_ratio: float,
+) -> tuple:
     """Up to ``iterations`` damped Levenberg–Marquardt steps from ``transform``.
 
     The loop stops as soon as a step (accepted or not) moves the reprojections by less than
-    ``converged_step_px`` RMS (:data:`CONVERGED_STEP_PX`), or an accepted one lowers the cost by
+    :data:`CONVERGED_STEP_PX` RMS, or an accepted one lowers the cost by
     less than ``cost_ratio`` of it; with ``predictive``, before trying a step whose decrease
     predicted by the linearized model is below ``cost_ratio`` of the cost. Without
     ``linearize_last``, the returned normal equations are those of the pose before the last

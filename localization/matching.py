@@ -89,6 +89,24 @@ class FeatureGrid:
         params: MatchParams,
     ) -> tuple[np.ndarray, np.ndarray]:
         """See :func:`match_in_window` (the one-to-one matches, by ascending feature index)."""
+        projected_uv = np.ascontiguousarray(projected_uv, dtype=float)
+        point_descriptors = np.ascontiguousarray(point_descriptors, dtype=np.float32)
+        feature_descriptors = np.ascontiguousarray(feature_descriptors, dtype=np.float32)
+        # the compiled loop does not check bounds: refuse here what it would misread
+        if (
+            projected_uv.ndim != 2
+            or projected_uv.shape[1] != 2
+            or point_descriptors.ndim != 2
+            or feature_descriptors.ndim != 2
+            or len(point_descriptors) != len(projected_uv)
+            or len(feature_descriptors) != self.n
+            or point_descriptors.shape[1] != feature_descriptors.shape[1]
+        ):
+            raise ParameterError(
+                f"FeatureGrid.match needs (M, 2) projections with (M, D) descriptors and (N, D) "
+                f"descriptors of the grid's N = {self.n} features, got {projected_uv.shape}, "
+                f"{point_descriptors.shape} and {feature_descriptors.shape}"
+            )
         if self.n == 0 or len(projected_uv) == 0:
             empty = np.zeros(0, dtype=np.int64)
             return empty, empty.copy()
@@ -103,9 +121,9 @@ class FeatureGrid:
             width,
             height,
             self.data,
-            np.ascontiguousarray(feature_descriptors, dtype=np.float32),
-            np.ascontiguousarray(projected_uv, dtype=float),
-            np.ascontiguousarray(point_descriptors, dtype=np.float32),
+            feature_descriptors,
+            projected_uv,
+            point_descriptors,
             float(radius_px),
             int(params.candidates),
             float(params.max_descriptor_distance),

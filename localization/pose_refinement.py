@@ -28,6 +28,7 @@ import numpy as np
 
 from localization import lm_kernels
 from localization.camera import RectifiedStereo
+from localization.errors import ParameterError
 
 if TYPE_CHECKING:
     from localization.pose import PoseParams
@@ -95,11 +96,18 @@ def _problem(
         up = np.asarray(params.up_axis_world, dtype=float)
         basis = np.ascontiguousarray(plane_basis(up))
     uv = np.asarray(uv, dtype=float)
+    points_world = np.asarray(points_world, dtype=float)
+    if uv.ndim != 2 or uv.shape[1] != 2 or points_world.shape != (len(uv), 3):
+        # the compiled loops do not check bounds: refuse here what they would misread
+        raise ParameterError(
+            f"pose refinement needs (K, 3) world points and (K, 2) pixels, got "
+            f"{points_world.shape} and {uv.shape}"
+        )
     offset = np.empty((2, len(uv)))
     np.subtract(stereo.cx, uv[:, 0], out=offset[0])
     np.subtract(stereo.cy, uv[:, 1], out=offset[1])
     return _Problem(
-        np.ascontiguousarray(np.asarray(points_world, dtype=float).T),
+        np.ascontiguousarray(points_world.T),
         offset,
         np.array([stereo.fx, stereo.fy], dtype=float),
         float(params.huber_px),

@@ -265,6 +265,11 @@ def test_empty_grid_and_queries_give_no_matches():
         FeatureGrid(np.ones((5, 2)), 0.0)
     with pytest.raises(ParameterError, match="finite"):
         FeatureGrid(np.array([[1.0, np.nan]]), 4.0)
+    # the compiled loop does not check bounds: mismatched inputs are refused before it
+    with pytest.raises(ParameterError, match="grid's N = 5 features"):
+        grid.match(np.ones((2, 2)), descriptors[:2], descriptors[:4], 2.0, params)
+    with pytest.raises(ParameterError, match=r"FeatureGrid\.match needs"):
+        grid.match(np.ones((2, 2)), descriptors[:3], descriptors, 2.0, params)
 
 
 def test_select_matches_applies_the_ratio_test_and_one_point_per_feature():

@@ -215,3 +215,15 @@ def test_describe_rejects_an_integral_of_another_wavelet_size():
     assert describe(
         [haar_integral(image, 2)], np.zeros((0, 2)), np.zeros(0, np.int8), DescriptorParams()
     ).shape == (0, 16)
+
+
+def test_describe_refuses_a_level_smaller_than_its_window():
+    # the compiled lookups do not check bounds: a level smaller than the 2 x 2 window is refused
+    image = textured_image(2, (14, 40))
+    with pytest.raises(ParameterError, match="smaller than the descriptor window"):
+        describe(
+            [haar_integral(image, 2)],
+            np.array([[20.0, 7.0]]),
+            np.zeros(1, np.int8),
+            DescriptorParams(),
+        )

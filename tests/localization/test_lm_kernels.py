@@ -10,7 +10,9 @@ from hypothesis import strategies as st
 
 from localization import lm_kernels
 from localization.camera import RectifiedStereo
-from localization.pose_refinement import plane_basis
+from localization.errors import ParameterError
+from localization.pose import PoseParams
+from localization.pose_refinement import plane_basis, refine_pose
 from localization.se3 import make_transform, rotation_from_vector, transform_points
 
 STEREO = RectifiedStereo(200.0, 200.0, 160.0, 60.0, 0.2, 320, 120)
@@ -168,3 +170,12 @@ def test_a_rank_deficient_problem_stops_without_a_step():
         transform, world_t, offset, FOCAL, 1.0, NO_UP, NO_BASIS, False, 10, False, True, 1e-6
     )
     assert np.all(np.isfinite(result[0]))
+
+
+def test_refinement_refuses_mismatched_points_and_pixels():
+    # the compiled loops do not check bounds: mismatched inputs are refused before them
+    transform, world_t, _, uv = _scene(4)
+    with pytest.raises(ParameterError, match=r"\(K, 3\) world points and \(K, 2\) pixels"):
+        refine_pose(transform, world_t.T[:-1], uv, STEREO, PoseParams())
+    with pytest.raises(ParameterError, match=r"\(K, 3\) world points"):
+        refine_pose(transform, world_t.T, uv[:, :1], STEREO, PoseParams())
