@@ -55,6 +55,9 @@ class MatchParams:
             )
 
 
+MAX_GRID_CELLS = 1e7  # cells a FeatureGrid may allocate (its cell_px against the spread) [-]
+
+
 class FeatureGrid:
     """Bucket index of 2-D feature positions for window matching (a k-d tree's alternative).
 
@@ -78,6 +81,15 @@ class FeatureGrid:
             raise ParameterError("FeatureGrid positions must be finite [px]")
         self.n = len(self.data)
         self.cell_px = float(cell_px)
+        if self.n:
+            extent = self.data.max(axis=0) - self.data.min(axis=0)
+            cells = float(np.prod(np.floor(extent / self.cell_px) + 1))
+            if cells > MAX_GRID_CELLS:
+                raise ParameterError(
+                    f"FeatureGrid: cells of {self.cell_px:g} px over a {extent[0]:.0f} x "
+                    f"{extent[1]:.0f} px spread make {cells:.3g} cells (at most "
+                    f"{MAX_GRID_CELLS:g}): use larger cells"
+                )
         self._bins = grid_kernels.bin_features(self.data, self.cell_px) if self.n else None
 
     def match(
@@ -92,6 +104,8 @@ class FeatureGrid:
         projected_uv = np.ascontiguousarray(projected_uv, dtype=float)
         point_descriptors = np.ascontiguousarray(point_descriptors, dtype=np.float32)
         feature_descriptors = np.ascontiguousarray(feature_descriptors, dtype=np.float32)
+        if not radius_px > 0:  # also NaN
+            raise ParameterError(f"FeatureGrid.match radius_px must be > 0 [px], got {radius_px}")
         # the compiled loop does not check bounds: refuse here what it would misread
         if (
             projected_uv.ndim != 2

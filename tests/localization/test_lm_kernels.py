@@ -140,28 +140,12 @@ def test_levenberg_marquardt_recovers_the_pose_and_is_bitwise_repeatable():
 
 def test_kernels_refuse_other_types_instead_of_compiling_them():
     transform, world_t, offset, _ = _scene(1)
-    with pytest.raises(TypeError):
-        lm_kernels.evaluate(
-            transform,
-            world_t.astype(np.float32),
-            offset,
-            FOCAL,
-            1.0,
-            np.empty((3, 30)),
-            np.empty((2, 30)),
-            np.empty(30),
-        )
-    with pytest.raises(TypeError):  # a transposed (not C-contiguous) view
-        lm_kernels.evaluate(
-            transform,
-            np.asfortranarray(world_t),
-            offset,
-            FOCAL,
-            1.0,
-            np.empty((3, 30)),
-            np.empty((2, 30)),
-            np.empty(30),
-        )
+    outputs = (np.empty((3, 30)), np.empty((2, 30)), np.empty(30))
+    # float32, and a transposed (not C-contiguous) view: no second specialization is compiled
+    for other in (world_t.astype(np.float32), np.asfortranarray(world_t)):
+        with pytest.raises(TypeError):
+            lm_kernels.evaluate(transform, other, offset, FOCAL, 1.0, *outputs)
+    assert len(lm_kernels.evaluate.signatures) == 1
 
 
 def test_a_rank_deficient_problem_stops_without_a_step():
