@@ -27,23 +27,33 @@ _DESC = types.float32[:, ::1]  # (N, D) unit descriptors, C-contiguous
 _IDX = types.int64[::1]
 
 
-@nb.njit((_UV, _F8), cache=True, nogil=True)
-def bin_features(uv: np.ndarray, cell_px: float) -> tuple:
-    """Counting sort of (N, 2) positions [px] into cells of ``cell_px`` [px] (N ≥ 1).
+@nb.njit((_UV, _F8, _F8), cache=True, nogil=True)
+def bin_features(uv: np.ndarray, cell_px: float, max_cells: float) -> tuple:
+    """Counting sort of (N, 2) finite positions [px] into cells of ``cell_px`` [px] (N ≥ 1).
 
     Cells are row-major from the smallest (u, v); the features of a cell keep their order.
 
     Returns:
         (order, starts, counts, origin_u, origin_v, width, height): (N,) feature indices by
         cell, (C + 1,) first slot and (C + 1,) count of each cell (the last one empty), the
-        grid's origin [px] and its size in cells.
+        grid's origin [px] and its size in cells. When that size would exceed ``max_cells``
+        cells, nothing is allocated: the arrays are empty and the size is 0 × 0.
     """
     count = uv.shape[0]
     origin_u, origin_v = uv[0, 0], uv[0, 1]
+    end_u, end_v = origin_u, origin_v
     for i in range(count):
         origin_u = min(origin_u, uv[i, 0])
         origin_v = min(origin_v, uv[i, 1])
+        end_u = max(end_u, uv[i, 0])
+        end_v = max(end_v, uv[i, 1])
     scale = 1.0 / cell_px
+    # the grid's size, in floats before any integer conversion (a tiny cell would overflow it)
+    span_u = np.floor((end_u - origin_u) * scale) + 1.0
+    span_v = np.floor((end_v - origin_v) * scale) + 1.0
+    if span_u * span_v > max_cells:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty.copy(), empty.copy(), origin_u, origin_v, 0, 0
     cells = np.empty(count, dtype=np.int64)
     columns = np.empty(count, dtype=np.int64)
     width = 0

@@ -81,16 +81,16 @@ class FeatureGrid:
             raise ParameterError("FeatureGrid positions must be finite [px]")
         self.n = len(self.data)
         self.cell_px = float(cell_px)
+        self._bins = None
         if self.n:
-            extent = self.data.max(axis=0) - self.data.min(axis=0)
-            cells = float(np.prod(np.floor(extent / self.cell_px) + 1))
-            if cells > MAX_GRID_CELLS:
+            self._bins = grid_kernels.bin_features(self.data, self.cell_px, MAX_GRID_CELLS)
+            if len(self._bins[0]) == 0:  # the kernel allocated nothing
+                extent = self.data.max(axis=0) - self.data.min(axis=0)
                 raise ParameterError(
                     f"FeatureGrid: cells of {self.cell_px:g} px over a {extent[0]:.0f} x "
-                    f"{extent[1]:.0f} px spread make {cells:.3g} cells (at most "
-                    f"{MAX_GRID_CELLS:g}): use larger cells"
+                    f"{extent[1]:.0f} px spread of features make more than {MAX_GRID_CELLS:g} "
+                    "cells: use larger cells"
                 )
-        self._bins = grid_kernels.bin_features(self.data, self.cell_px) if self.n else None
 
     def match(
         self,

@@ -111,12 +111,3 @@ class PriorMap:
     def observations(self, keyframe: int) -> slice:
         """Rows of the observations of one keyframe."""
         return slice(int(self.keyframe_offsets[keyframe]), int(self.keyframe_offsets[keyframe + 1]))
-
-    def points_of_keyframes(self, keyframes: np.ndarray) -> np.ndarray:
-        """Concatenated (with repeats) point indices observed by the given keyframes."""
-        if len(keyframes) == 0:
-            return np.zeros(0, dtype=np.int64)
-        starts = self.keyframe_offsets[keyframes]
-        lengths = self.keyframe_offsets[keyframes + 1] - starts
-        rows = np.repeat(starts - np.cumsum(lengths) + lengths, lengths) + np.arange(lengths.sum())
-        return self.observation_point[rows]

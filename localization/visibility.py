@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from localization import visibility_kernels
 from localization.camera import RectifiedStereo
 from localization.errors import ParameterError
 from localization.prior_map import PriorMap
@@ -110,12 +111,17 @@ def voted_points(
         (C,) point indices, ascending, their (C,) votes (observing keyframes) [-] and their
         (C, 3) world positions [m].
     """
-    seen = prior_map.points_of_keyframes(keyframes)
-    if seen.size == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-    votes = np.bincount(seen, minlength=prior_map.num_points)
-    candidates = np.flatnonzero(votes)
-    return candidates, votes[candidates], prior_map.points_world[candidates]
+    keyframes = np.ascontiguousarray(keyframes, dtype=np.int64)
+    if len(keyframes) and not 0 <= min(keyframes) <= max(keyframes) < prior_map.num_keyframes:
+        # the compiled count does not check bounds: refuse here what it would misread
+        raise ParameterError(
+            f"keyframe indices {keyframes.tolist()} outside the map's 0.."
+            f"{prior_map.num_keyframes - 1}"
+        )
+    candidates, votes = visibility_kernels.keyframe_votes(
+        prior_map.keyframe_offsets, prior_map.observation_point, keyframes, prior_map.num_points
+    )
+    return candidates, votes, prior_map.points_world[candidates]
 
 
 def predict_visible_points(
@@ -146,15 +152,16 @@ def predict_visible_points(
     if candidates.size == 0:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 2))
     uv, depth = project_in_front(pose, points_world, stereo)
-    margin = params.margin_px
-    u, v = uv[:, 0], uv[:, 1]
-    inside = np.flatnonzero(  # False for NaN
-        (u >= -margin)
-        & (u <= stereo.width - 1 + margin)
-        & (v >= -margin)
-        & (v <= stereo.height - 1 + margin)
+    # inside the image; more votes first, then nearer: one sort key (depths capped far below the
+    # vote step), sorted stably
+    order = visibility_kernels.rank_inside(
+        np.ascontiguousarray(uv),
+        np.ascontiguousarray(depth),
+        votes,
+        float(stereo.width),
+        float(stereo.height),
+        float(params.margin_px),
+        VOTE_KEY_STEP_M,
+        int(params.max_points),
     )
-    # more votes first, then nearer: one sort key (depths capped far below the vote step)
-    key = np.minimum(depth[inside], 0.5 * VOTE_KEY_STEP_M) - VOTE_KEY_STEP_M * votes[inside]
-    order = inside[np.argsort(key, kind="stable")[: params.max_points]]
     return candidates[order], uv[order]

@@ -274,6 +274,8 @@ def test_empty_grid_and_queries_give_no_matches():
         grid.match(np.ones((2, 2)), descriptors[:2], descriptors, float("nan"), params)
     with pytest.raises(ParameterError, match="use larger cells"):  # not a 1e12-cell allocation
         FeatureGrid(np.array([[0.0, 0.0], [1e6, 1e6]]), 1.0)
+    with pytest.raises(ParameterError, match="use larger cells"):  # no integer overflow either
+        FeatureGrid(np.array([[0.0, 0.0], [1.0, 1.0]]), 1e-300)
 
 
 def test_select_matches_applies_the_ratio_test_and_one_point_per_feature():
