@@ -43,6 +43,7 @@ from walking.correction import (
     CorrectionWindows,
     apply_correction,
     cap_correction,
+    keep_zmp_inside,
     odom_correction,
     schedule_correction,
     schedule_in_swing,
@@ -473,7 +474,9 @@ class ClosedLoopSimulation:
             capture_s = float(loop.estimator.capture_time_s)
             delta = odom_correction(transform, plan_left, reference_left)
         capped, requested = self.cap_policy(refs, windows, delta, reference_left, q)
-        apply_correction(refs, windows, capped, self.parameters.correction.com_mode, loop.gains)
+        com_mode = self.parameters.correction.com_mode
+        capped, _ = keep_zmp_inside(refs, windows, capped, com_mode, loop.gains)  # balance first
+        apply_correction(refs, windows, capped, com_mode, loop.gains)
         applied = xyyaw_from_se2(se2_inverse(reference_left) @ capped @ reference_left)
         return CorrectionRecord(
             float(tick * dt),

@@ -127,15 +127,16 @@ class WorkingReferences:
             hulls.append(convex_hull(np.concatenate([soles[k - 1], soles[k]])))
         return pad_polygons(hulls), np.array([h.shape[0] for h in hulls], dtype=int)
 
-    def zmp_margins_m(self) -> np.ndarray:
-        """Signed distance (N,) of the CoM references' ZMP inside the corrected support [m].
+    def zmp_margins_m(self, start: int = 0) -> np.ndarray:
+        """Signed distance (N − start,) of the CoM references' ZMP inside the corrected support
+        [m], from sample ``start`` on.
 
         Negative values are outside the support polygon.
         """
         vertices, counts = self.support_polygons()
-        zmp = self.zmp_m()
-        index = self.trajectory.support_index
-        margins = np.empty(self.n_samples)
+        zmp = self.zmp_m()[start:]
+        index = self.trajectory.support_index[start:]
+        margins = np.empty(len(index))
         for polygon in np.unique(index):  # one pass per distinct support polygon
             mask = index == polygon
             margins[mask] = signed_distance_to_polygon_edges(

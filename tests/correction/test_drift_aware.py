@@ -9,8 +9,11 @@ from hypothesis import strategies as st
 
 from walking.closed_loop import ClosedLoopParameters, ClosedLoopSimulation
 from walking.correction import (
+    BALANCE_BISECTION_STEPS,
     CorrectionParameters,
     apply_correction,
+    blend_transforms,
+    keep_zmp_inside,
     schedule_in_swing,
 )
 from walking.drift import DriftModel
@@ -140,6 +143,7 @@ def test_in_swing_correction_keeps_stance_feet_and_zmp(long_walk, x, y, yaw, ste
     windows = schedule_in_swing(refs, index, delay)
     left = se2_from_se3(refs.left_ankle[index])
     delta = left @ se2_from_xyyaw(np.array([x, y, yaw])) @ se2_inverse(left)
+    delta, _ = keep_zmp_inside(refs, windows, delta)  # a late, large one is shrunk
     apply_correction(refs, windows, delta)
     assert refs.zmp_margins_m()[index:].min() > 0.0
     for side in ("left", "right"):
@@ -152,3 +156,28 @@ def test_in_swing_correction_keeps_stance_feet_and_zmp(long_walk, x, y, yaw, ste
         assert np.array_equal(ankle[: index + 1], original[: index + 1])
     com_velocity_jump = np.abs(np.diff(refs.com_velocity_m_s[:, :2], axis=0)).max()
     assert com_velocity_jump < 0.01
+
+
+def test_a_late_full_cap_correction_is_shrunk_to_keep_the_zmp_inside(long_walk):
+    """Applied whole, a 2 cm lateral correction 0.2 s after a lift-off pushes the ZMP out of the
+    stance foot (measured: 3.2 mm); the guard keeps the largest fraction that stays inside, and
+    leaves a correction at the default delay (0.1 s) whole."""
+    for delay, shrunk in ((40, True), (20, False)):
+        refs = WorkingReferences.from_trajectory(long_walk)
+        index = int(refs.swing_start_index[1]) + delay
+        windows = schedule_in_swing(refs, index, delay)
+        left = se2_from_se3(refs.left_ankle[index])
+        delta = left @ se2_from_xyyaw(np.array([0.0, -0.02, 0.0])) @ se2_inverse(left)
+        raw = refs.copy()
+        apply_correction(raw, windows, delta)
+        assert (raw.zmp_margins_m(index).min() < 0.0) == shrunk
+        kept, fraction = keep_zmp_inside(refs, windows, delta)
+        assert (0.0 < fraction < 1.0) if shrunk else fraction == 1.0
+        apply_correction(refs, windows, kept)
+        assert refs.zmp_margins_m(index).min() > 0.0
+        if shrunk:  # the largest fraction up to the bisection: the next one leaves the support
+            step = 2.0**-BALANCE_BISECTION_STEPS
+            more = blend_transforms(delta, np.array([fraction + step]))[0]
+            fresh = WorkingReferences.from_trajectory(long_walk)
+            apply_correction(fresh, windows, more)
+            assert fresh.zmp_margins_m(index).min() <= 0.0
