@@ -15,7 +15,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "demo",
         help="the paper's experiment: map the room, walk to the shelf with vision, drop the ball",
-        description="Build (or read from the cache) the SLAM map of the room, walk the robot to "
+        description="Build (or read from the cache) the prior map of the room, walk the robot to "
         "the shelf with ~1 cm/step drift in open loop, closed loop with the head-camera localizer "
         "and closed loop with a motion capture, place the hand over the shelf and release the "
         "ball. Writes metrics.json, localization.png, errors.png, playback.html (the room, the "
@@ -49,6 +49,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="skip the seeds already recorded in OUT/seeds with the same parameters (after an "
         "interrupted multi-seed run)",
+    )
+    parser.add_argument(
+        "--map-builder",
+        choices=("known_poses", "slam"),
+        default="known_poses",
+        help="how the mapping run builds the map: known_poses (its keyframes at the drift-free "
+        "mapping walk's camera poses; the default) or slam (the paper's stereo SLAM, registered "
+        "onto the walk by a similarity)",
     )
     _add_plant_flags(parser)
     parser.set_defaults(run=run)
@@ -105,6 +113,7 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from sotnav.experiments.demo import run_demo
+    from sotnav.experiments.map_builders import MAP_BUILDERS
     from sotnav.experiments.paper import DemoParameters
 
     if args.seeds < 1:
@@ -114,6 +123,8 @@ def run(args: argparse.Namespace) -> int:
     check_demo_flags(args)
     params = DemoParameters.quick() if args.quick else DemoParameters()
     params = replace(params, robot=args.robot, world=args.world)
+    builder = MAP_BUILDERS[args.map_builder]()
+    params = replace(params, mapping=replace(params.mapping, builder=builder))
     if args.reference_executor:
         params = replace(params, full_ik=False)
     if args.sim == "mujoco":

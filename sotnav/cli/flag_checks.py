@@ -139,6 +139,11 @@ def check_demo_flags(args: argparse.Namespace) -> None:
         raise CliError(
             f"--world {world} needs --transport inprocess (the localizer node maps the paper_room)"
         )
+    if getattr(args, "map_builder", "known_poses") != "known_poses":
+        raise CliError(
+            f"--map-builder {args.map_builder} works with --transport inprocess only (the "
+            "localizer node builds the default map); drop one of them"
+        )
     if args.imaging_off:
         raise CliError(
             "--imaging-off works with --transport inprocess only (the localizer node images the "

@@ -1,24 +1,21 @@
-"""The mapping run: the robot walks the room with its cameras on; SLAM builds the prior map.
+"""The mapping run: the robot walks the room with its cameras on, and the prior map is built.
 
 The robot walks the experiment's corridor (start -> goal, planned with the world's obstacles)
-through the full walking stack, without drift, so its odom frame is the world. Stereo pairs are
-captured at the true camera poses every ``frame_step_ticks`` control ticks (the ideal renderer's
-pairs, or with realistic imaging those of the simulated cameras: the mapping run's own lighting
-and noise, motion blur along the camera's velocity from consecutive configurations, rectified
-with the calibration the localizer believes; see :mod:`sotnav.experiments.head_imaging`) and
-given to :func:`localization.slam.build_map_by_slam` with no pose (its frame starts at the known
-start camera pose, ``initial_pose``). The SLAM map is then registered onto the walk: the
-similarity (scale, rotation, translation) that best maps its frames onto the walk's camera poses
-from the kinematics moves its points and keyframes into the world
-(:mod:`sotnav.experiments.map_registration`; a stereo calibration error scales the whole SLAM
-map, which the localizer, using the same calibration, cannot see). The map's error against the
-truth is measured afterwards (keyframe camera positions, and map points against the rendered
-depth): what is left is SLAM's non-rigid drift.
+through the full walking stack, without drift, so its odom frame is the world and the walk's
+kinematics give the true camera pose of every stereo pair. Pairs are captured every
+``frame_step_ticks`` control ticks (the ideal renderer's pairs, or with realistic imaging those
+of the simulated cameras: the mapping run's own lighting and noise, motion blur along the
+camera's velocity from consecutive configurations, rectified with the calibration the localizer
+believes; see :mod:`sotnav.experiments.head_imaging`). The map builder
+(:mod:`sotnav.experiments.map_builders`) turns them into the map in the world frame: from the
+known poses of its keyframes (the default) or by SLAM registered onto the walk (the paper's).
+The map's error against the truth is measured afterwards (keyframe camera positions, and map
+points against the rendered depth).
 
 Maps are cached under ``$SOTNAV_CACHE/maps`` (default ``~/.cache/sotnav/maps``), keyed by a
-hash of the world file contents, of the mapping parameters and of the source code that builds
-the map (the localization package, the renderer and the walking stack), so a map built by older
-code is never reused.
+hash of the world file contents, of the mapping parameters (the builder's kind included) and of
+the source code that builds the map (the localization package, the renderer and the walking
+stack), so a map built by older code is never reused.
 """
 
 from __future__ import annotations
@@ -38,20 +35,19 @@ from localization.errors import LocalizationError
 from localization.map_io import load_map, map_to_bytes
 from localization.presets import indoor_slam_params
 from localization.prior_map import PriorMap
-from localization.slam import build_map_by_slam
 from robots import load_robot
 from sotnav.core.fileio import check_writable, write_atomically
 from sotnav.core.validation import check_fields
 from sotnav.experiments.errors import ExperimentParameterError
 from sotnav.experiments.head_cameras import HeadCameras
 from sotnav.experiments.head_imaging import HeadImaging
-from sotnav.experiments.map_registration import fit_similarity, register_map
+from sotnav.experiments.map_builders import KnownPoseMapping, MapBuilder, builder_name
 from sotnav.experiments.walk_plan import PaperWalkParameters, plan_paper_walk
 from sotnav.world import World, WorldRenderer, points_in_camera, project_points, visible
 from sotnav.world.imaging import ImagingParameters
 from walking.whole_body.walking_stack import WalkingStack
 
-CACHE_FORMAT = 1  # bump when the cached content or its meaning changes
+CACHE_FORMAT = 2  # bump when the cached content or its meaning changes
 logger = logging.getLogger(__name__)
 
 
@@ -69,6 +65,7 @@ class MappingRunParameters:
         robot: The robot that walks (``robots.load_robot``), with its head stereo rig
             (:class:`HeadCameras`).
         imaging: How the head cameras' images are made (the mapping run's draw).
+        builder: How the pairs become the map (:mod:`sotnav.experiments.map_builders`).
     """
 
     walk: PaperWalkParameters = field(default_factory=PaperWalkParameters)
@@ -79,8 +76,10 @@ class MappingRunParameters:
     depth_check_keyframes: int = 8
     robot: str = "hrp2"
     imaging: ImagingParameters = field(default_factory=ImagingParameters)
+    builder: MapBuilder = field(default_factory=KnownPoseMapping)
 
     def __post_init__(self) -> None:
+        builder_name(self.builder)
         if not isinstance(self.robot, str) or not self.robot:
             raise ExperimentParameterError(
                 f"MappingRunParameters.robot={self.robot!r} must be a robot name (e.g. 'hrp2')"
@@ -117,16 +116,17 @@ class MapError:
     Attributes:
         keyframe_position_mean_m: Mean keyframe camera position error [m].
         keyframe_position_max_m: Largest keyframe camera position error [m].
-        frame_position_mean_m: Mean position error over every SLAM frame [m].
+        frame_position_mean_m: Mean position error over every frame the builder used [m].
         point_depth_median_m: Median |map point depth − rendered depth| in checked keyframes [m].
         point_depth_p90_m: 90th percentile of the same [m].
         num_points: Map points [-].
         num_keyframes: Keyframes [-].
         num_frames: SLAM frames [-].
         build_s: Wall time of the mapping run (walk, rendering and SLAM) [s].
-        registration_scale: Scale of the similarity that registered the SLAM map onto the
+        registration_scale: Scale of the similarity that registered a SLAM map onto the
             mapping walk [-] (1: SLAM got the scale right; see
-            :mod:`sotnav.experiments.map_registration`).
+            :mod:`sotnav.experiments.map_registration`); None for a map built at known poses.
+        builder: The map builder's name (``map_builders.MAP_BUILDERS``).
     """
 
     keyframe_position_mean_m: float
@@ -138,7 +138,8 @@ class MapError:
     num_keyframes: int
     num_frames: int
     build_s: float
-    registration_scale: float
+    registration_scale: float | None
+    builder: str
 
 
 @dataclass(frozen=True)
@@ -146,7 +147,7 @@ class RoomMap:
     """A prior map of a room with its error report.
 
     Attributes:
-        prior_map: The SLAM map.
+        prior_map: The map.
         error: Its error against the truth.
         cached: Whether it was read from the cache.
         path: The cache file.
@@ -211,6 +212,7 @@ def map_cache_key(world: World, params: MappingRunParameters) -> str:
     digest.update(f"sotnav-map-cache/{CACHE_FORMAT}\n".encode())
     digest.update(Path(world.source_path).read_bytes())
     digest.update(json.dumps(asdict(params), sort_keys=True, default=str).encode())
+    digest.update(builder_name(params.builder).encode())
     for source in _map_builder_sources():
         digest.update(source.read_bytes())
     return digest.hexdigest()[:24]
@@ -223,12 +225,12 @@ def _map_builder_sources() -> list[Path]:
     import walking.parameters
     import walking.pattern.generator
     import walking.whole_body.walking_stack
-    from sotnav.experiments import head_cameras, head_imaging, map_registration
+    from sotnav.experiments import head_cameras, head_imaging, map_builders, map_registration
 
     files = [*Path(localization.__file__).parent.glob("*.py")]
     files += [*Path(sotnav.world.__file__).parent.rglob("*.py"), Path(__file__)]
     files += [Path(head_imaging.__file__), Path(head_cameras.__file__)]
-    files += [Path(map_registration.__file__)]
+    files += [Path(map_registration.__file__), Path(map_builders.__file__)]
     files += [*Path(walking.parameters.__file__).parent.glob("*.py")]
     files += [
         Path(walking.whole_body.walking_stack.__file__),
@@ -280,7 +282,7 @@ def build_room_map(
     params: MappingRunParameters,
     progress: Callable[[int, int], None] | None = None,
 ) -> tuple[PriorMap, MapError]:
-    """Walk the mapping run, render the stereo pairs and build the map by SLAM (no cache).
+    """Walk the mapping run, render the stereo pairs and build the map (no cache).
 
     Args:
         world: The room.
@@ -289,6 +291,7 @@ def build_room_map(
 
     Raises:
         SlamError: If SLAM loses track (too little texture along the path).
+        MapError: If no point could be triangulated.
     """
     import time
 
@@ -303,36 +306,36 @@ def build_room_map(
     renderer = WorldRenderer(world, cameras.camera)
     imaging = HeadImaging(world, cameras, params.imaging)
     camera = imaging.mapping_camera()
-    total = len(poses)
 
-    def pairs():
-        for index, (left, right) in enumerate(poses):
-            if camera is None:
-                view = renderer.render_stereo(left, right)
-                left_image, right_image = view.left.image, view.right.image
-            else:
-                twist = _camera_twist(cameras, log.q, ticks[index], walk.trajectory.dt_s)
-                pair = camera.capture(left, twist)
-                left_image, right_image = pair.left, pair.right
-            if imaging.rectifier is not None:
-                left_image, right_image = imaging.rectifier.rectify(left_image, right_image)
-            yield index, left_image, right_image
-
-    def on_frame(frame_id: int) -> None:
-        if progress is not None:
-            progress(frame_id + 1, total)
+    def capture(index: int) -> tuple[np.ndarray, np.ndarray]:
+        left, right = poses[index]
+        if camera is None:
+            view = renderer.render_stereo(left, right)
+            left_image, right_image = view.left.image, view.right.image
+        else:
+            twist = _camera_twist(cameras, log.q, ticks[index], walk.trajectory.dt_s)
+            pair = camera.capture(left, twist)
+            left_image, right_image = pair.left, pair.right
+        if imaging.rectifier is not None:
+            left_image, right_image = imaging.rectifier.rectify(left_image, right_image)
+        return left_image, right_image
 
     slam_params = indoor_slam_params(
         params.max_features, params.keyframe_translation_m, params.local_keyframes
     )
-    result = build_map_by_slam(
-        pairs(), imaging.stereo, slam_params, initial_pose=poses[0, 0], progress=on_frame
-    )
     true_left = poses[:, 0]
-    to_world = fit_similarity(result.poses, true_left[result.frame_ids])
-    prior_map = register_map(result.prior_map, to_world)
+    total = len(params.builder.frames(true_left, slam_params))
+    done = [0]
+
+    def on_frame(_frame_id: int) -> None:
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total)
+
+    built = params.builder.build(true_left, capture, imaging.stereo, slam_params, on_frame)
+    prior_map = built.prior_map
     keyframe_error = _positions_error(prior_map.keyframe_poses, true_left[prior_map.keyframe_ids])
-    frame_error = _positions_error(to_world.apply_poses(result.poses), true_left[result.frame_ids])
+    frame_error = _positions_error(built.frame_poses, true_left[built.frame_ids])
     depth_error = _point_depth_errors(
         prior_map, true_left[prior_map.keyframe_ids], renderer, params.depth_check_keyframes
     )
@@ -346,9 +349,10 @@ def build_room_map(
         point_depth_p90_m=float(np.percentile(depth_error, 90)),
         num_points=int(prior_map.num_points),
         num_keyframes=int(prior_map.num_keyframes),
-        num_frames=len(result.frame_ids),
+        num_frames=len(built.frame_ids),
         build_s=time.perf_counter() - start,
-        registration_scale=to_world.scale,
+        registration_scale=built.registration_scale,
+        builder=builder_name(params.builder),
     )
     return prior_map, error
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from sotnav.core.sensors import EstimateStatus
+from sotnav.experiments.map_builders import MAP_BUILDERS
 from sotnav.experiments.mapping_run import MapError
 from sotnav.experiments.paper import SeedOutcome
 from sotnav.experiments.vision_sensor import VisionLog
@@ -213,7 +214,8 @@ METRICS_SCHEMA: dict[str, Any] = {
                 "num_keyframes": _COUNT,
                 "num_frames": _COUNT,
                 "build_s": _NONNEG,
-                "registration_scale": {"type": "number", "exclusiveMinimum": 0},
+                "registration_scale": {"type": ["number", "null"], "exclusiveMinimum": 0},
+                "builder": {"enum": sorted(MAP_BUILDERS)},
             },
         },
         "map_build_s": _NONNEG,
@@ -274,6 +276,7 @@ def _map_block(error: MapError) -> dict[str, Any]:
         "num_frames": error.num_frames,
         "build_s": error.build_s,
         "registration_scale": error.registration_scale,
+        "builder": error.builder,
     }
 
 

@@ -118,6 +118,14 @@ FLAG_CASES: tuple[FlagCase, ...] = (
         "--imaging-off",
         "--transport inprocess",
     ),
+    # demo: map builder
+    _c(
+        "demo-map-builder-zenoh",
+        "demo --quick --transport zenoh --map-builder slam",
+        "--map-builder slam",
+        "--transport inprocess",
+    ),
+    _c("demo-map-builder-unknown", "demo --quick --map-builder lidar", "--map-builder", "lidar"),
     # node controller
     _c("controller-wait-negative", "node controller --wait-localizer-s -1", "--wait-localizer-s"),
     _c("controller-wait-nan", "node controller --wait-localizer-s nan", "--wait-localizer-s"),
