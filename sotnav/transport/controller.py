@@ -103,6 +103,10 @@ class WallClockExecutor:
         self.start_wall_s = None
         self.ticks = 0
 
+    def believe(self, transform_odom_to_world) -> None:
+        """Hand the controller's belief (4, 4) to the inner executor."""
+        self.inner.believe(transform_odom_to_world)
+
     def step(self, references, index: int):
         """Wait for the tick's wall time (never when late), then run the inner step."""
         now = self.clock()

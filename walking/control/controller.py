@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sotnav.core.geometry import se2_from_se3, se2_inverse, xyyaw_from_se2
+from sotnav.core.geometry import se2_from_se3, se2_inverse, se3_from_se2, xyyaw_from_se2
 from sotnav.core.sensors import ConfigurationMessage, PoseEstimate, Proprioception
 from walking.control.estimation import EstimateGates, Estimation, EstimationCounters, OdomBelief
 from walking.control.executors import ReferenceExecutor, StackExecutor
@@ -242,7 +242,14 @@ class Controller:
         if side is not None:
             foot = se2_from_se3(state.left_ankle if side == "left" else state.right_ankle)
             self.estimation.add_landing(self.tick - 1, foot)
+            self._share_belief()
         return BodyCommand(state, se2_from_se3(state.left_ankle), side, foot)
+
+    def _share_belief(self) -> None:
+        """Give the executor the current belief of world_M_odom (it aims the gaze by it)."""
+        belief = self.estimation.belief(self.tick - 1)
+        if belief is not None:
+            self.executor.believe(se3_from_se2(belief.transform_odom_to_world))
 
     def remember(self, command: BodyCommand) -> None:
         """Store the tick's own left ankle and configuration (latency compensation)."""
@@ -263,8 +270,11 @@ class Controller:
         return ConfigurationMessage(time_s, q.copy())
 
     def receive(self, estimates: Sequence[PoseEstimate], time_s: float) -> None:
-        """Take the estimates delivered at ``time_s`` [s] into the estimation."""
+        """Take the estimates delivered at ``time_s`` [s] into the estimation (and the new
+        belief to the executor)."""
         self.estimation.receive(estimates, time_s)
+        if estimates:
+            self._share_belief()
 
     def belief(self) -> OdomBelief | None:
         """The belief of world_M_odom at the current tick (None before any estimate)."""

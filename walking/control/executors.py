@@ -48,6 +48,9 @@ class ReferenceExecutor:
     def start(self, references: WorkingReferences) -> None:
         """Nothing to initialize."""
 
+    def believe(self, transform_odom_to_world: np.ndarray) -> None:
+        """Nothing to aim (no joints)."""
+
     def step(
         self, references: WorkingReferences, index: int, adjustment: ComAdjustment | None = None
     ) -> ExecutedState:
@@ -99,6 +102,10 @@ class StackExecutor:
         if self._q is None:
             raise ParameterError("StackExecutor.configuration read before start(references)")
         return self._q
+
+    def believe(self, transform_odom_to_world: np.ndarray) -> None:
+        """Aim the stack's world-fixed targets (the gaze) by the (4, 4) believed world_M_odom."""
+        self.stack.aim_gaze(transform_odom_to_world)
 
     def step(
         self, references: WorkingReferences, index: int, adjustment: ComAdjustment | None = None

@@ -141,6 +141,9 @@ class WalkingStack:
             (:attr:`robots.Robot.upper_body_joints`) are held by the upper-body posture.
         gains: Task gains.
         gaze_point_world: A world point (3,) [m] the left camera looks at, or None for no gaze.
+            The stack works in the controller's odom frame: the gaze aims at the point where
+            the controller believes it lies (:meth:`aim_gaze`; the world point itself while
+            odom is the world).
         backend: HQP backend.
     """
 
@@ -165,9 +168,11 @@ class WalkingStack:
         self.posture = PostureTask("posture", gain=g.posture)
         level_upper = [self.upper_body]
         self.gaze: GazeTask | None = None
+        self.gaze_point_world: np.ndarray | None = None
         if gaze_point_world is not None and frames.left_camera is not None:
             self.gaze = GazeTask("gaze", frames.left_camera, gain=g.upper_body)
             self.gaze.set_target(gaze_point_world)
+            self.gaze_point_world = self.gaze.target_point_world.copy()
             level_upper.insert(0, self.gaze)
         self.stack = sot.Stack(
             robot.model,
@@ -191,6 +196,18 @@ class WalkingStack:
         self.waist_to_com_x_m = float(
             kinematics.com[0] - kinematics.frame_placement(waist_id).translation[0]
         )
+
+    def aim_gaze(self, transform_odom_to_world: np.ndarray) -> None:
+        """Aim the gaze at its world point as located by the controller's belief.
+
+        Args:
+            transform_odom_to_world: (4, 4) believed world_M_odom; the gaze target becomes
+                odom_M_world · gaze_point_world [m]. Without a gaze, nothing happens.
+        """
+        if self.gaze is None or self.gaze_point_world is None:
+            return
+        rotation = transform_odom_to_world[:3, :3]
+        self.gaze.set_target(rotation.T @ (self.gaze_point_world - transform_odom_to_world[:3, 3]))
 
     def set_references(
         self,
