@@ -56,6 +56,12 @@ class SettleParameters:
     more and finer pairs help only while estimates keep coming (``bench/closed_loop.py`` and
     ``bench/faults.py`` compare settings).
 
+    The defaults were chosen on the paper's demo with vision on drift seeds 100–111, never on
+    the scored seeds 0–19: the tolerance sits below the 1 cm goal by the controller's belief
+    error at the feet (a few millimetres), and up to four pairs give a pair whose landings
+    slip out of it more tries (1 cm and two pairs: final error 0.47–0.83 cm on seeds 100–109;
+    0.7 cm and four pairs: 0.11–0.60 cm on seeds 100–107, the lower maximum).
+
     Attributes:
         tolerance_m: A foot farther than this from its planned final pose (x-y) after the last
             step is stepped again [m] (> 0).
@@ -64,8 +70,8 @@ class SettleParameters:
             far inside the support polygon [m] (>= 0).
     """
 
-    tolerance_m: float = 0.01
-    max_steps: int = 2
+    tolerance_m: float = 0.007
+    max_steps: int = 4
     min_zmp_margin_m: float = 0.01
 
     def __post_init__(self) -> None:

@@ -69,7 +69,7 @@ def _install_fake_demo() -> None:
     import sotnav.experiments.demo as demo
     from sotnav.experiments.mapping_run import MapError, RoomMap
 
-    error = MapError(0.01, 0.02, 0.01, 0.01, 0.02, 40, 2, 2, 1.0, 1.0)
+    error = MapError(0.01, 0.02, 0.01, 0.01, 0.02, 40, 2, 2, 1.0, None, "known_poses")
     room_map = RoomMap(None, error, True, Path("fake.map"))
     demo.load_or_build_room_map = lambda *a, **k: room_map
     demo.PaperExperiment = FakeExperiment

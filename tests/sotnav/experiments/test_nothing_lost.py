@@ -163,7 +163,9 @@ def test_no_writer_bypasses_the_atomic_write() -> None:
 
 
 def _map_error() -> MapError:
-    return MapError(0.01, 0.02, 0.01, 0.01, 0.02, small_map().num_points, 2, 2, 1.0, 1.0)
+    return MapError(
+        0.01, 0.02, 0.01, 0.01, 0.02, small_map().num_points, 2, 2, 1.0, None, "known_poses"
+    )
 
 
 def test_interrupted_mapping_run_caches_nothing_then_rebuilds(tmp_path, monkeypatch) -> None:

@@ -414,9 +414,10 @@ def test_combined_faults_without_the_gate_are_not_survived(walk):
         ungated = _run(walk, FAULTS["combined"], seed=seed, gate=off)[0]
         gated = _run(walk, FAULTS["combined"], seed=seed)[0]
         # the outliers' corrections leave the robot 4.6-5.6 cm off when the walk ends (gated:
-        # under 1 cm) and the settle steps cannot win it all back
+        # under 1 cm) and the settle steps cannot win it all back (1.2-1.7 cm left; gated:
+        # 0.3-0.6 cm)
         assert ungated.left_ankle_error_m[end] > 0.04 > 0.02 > gated.left_ankle_error_m[end]
-        assert ungated.final_error_m > 2 * gated.final_error_m
+        assert ungated.final_error_m > 0.01 > gated.final_error_m
 
 
 def test_combined_faults_in_paper_mode_keep_the_cap_and_the_balance(walk):
