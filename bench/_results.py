@@ -26,9 +26,20 @@ BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 #: README rows: (label, the paper's figure, figure names joined by " / ", format).
 README_ROWS: tuple[tuple[str, str, tuple[str, ...], str], ...] = (
     (
-        "final error, closed loop with vision (mean / max over the seeds)",
+        "final error, closed loop with vision (mean / max / seeds within 1 cm)",
         "±2 cm",
-        ("demo_final_error_mean_m", "demo_final_error_max_m"),
+        ("demo_final_error_mean_m", "demo_final_error_max_m", "demo_final_error_within_1cm"),
+        "cm",
+    ),
+    (
+        "the same in physics (MuJoCo), and the walks that fell",
+        "",
+        (
+            "demo_mujoco_final_error_mean_m",
+            "demo_mujoco_final_error_max_m",
+            "demo_mujoco_final_error_within_1cm",
+            "demo_mujoco_falls",
+        ),
         "cm",
     ),
     (

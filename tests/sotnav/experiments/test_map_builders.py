@@ -92,3 +92,14 @@ def test_a_map_at_known_poses_has_its_keyframes_there_and_points_on_the_surfaces
     # (about 5 cm at the 4 m of the far wall; a keyframe pose 10 cm off doubles it)
     assert error.point_depth_median_m < 0.08
     assert prior_map.num_points > 200
+
+
+def test_a_slam_map_is_registered_onto_the_walk() -> None:
+    params = replace(DemoParameters.quick().mapping_run, builder=SlamMapping())
+    prior_map, error = build_room_map(load_world("paper_room"), params)
+    assert error.builder == "slam" and error.num_frames > error.num_keyframes >= 2
+    # the calibration error scales a SLAM map by a fraction of a percent; the similarity
+    # takes it out, leaving SLAM's own drift over the 0.35 m walk
+    assert abs(error.registration_scale - 1.0) < 0.02
+    assert error.keyframe_position_max_m < 0.02
+    assert prior_map.num_points > 200
