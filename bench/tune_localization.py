@@ -26,8 +26,9 @@ calibration's):
 It prints the values ``localization.presets`` holds (``KITTI_INTEGRITY``).
 
 With ``--indoor``, the same procedure tunes the indoor preset's monitor (``INDOOR_INTEGRITY``)
-on the vision runs of the demo's tuning seeds (``INDOOR_TUNING_SEEDS``: 1 and 2, through the full
-IK, the map of the demo's mapping run), never on seed 0, the one ``sotnav demo`` reports. There
+on the vision runs of the demo's tuning seeds (``INDOOR_TUNING_SEEDS``: 100 and 101, through the
+full IK, the map of the demo's mapping run), never on seeds 0-19, the ones ``sotnav demo --seeds
+20`` and ``bench/demo_seeds.py`` report. There
 the motion prior is the vision plugin's predicted pose (its last estimate's world_M_odom times
 the odometry camera pose): step 2 fits its noise per frame, ``S = Σ + Σ_last + n Q_pred``.
 
@@ -298,7 +299,7 @@ def main() -> None:
     )
 
 
-INDOOR_TUNING_SEEDS = (1, 2)
+INDOOR_TUNING_SEEDS = (100, 101)
 PREDICTION_SIGMAS_M = np.linspace(0.0, 0.03, 61)
 PREDICTION_SIGMAS_RAD = np.radians(np.linspace(0.0, 1.0, 51))
 
@@ -319,7 +320,7 @@ def indoor_samples(seeds: tuple[int, ...]) -> tuple[list[dict], PoseParameters]:
     experiment.localizer_params = dataclasses.replace(experiment.localizer_params, integrity=OPEN)
     samples: list[dict] = []
     for seed in seeds:
-        sensor = experiment.vision_sensor()
+        sensor = experiment.vision_sensor(seed)
         localizer: StereoLocalizer = sensor._inner.localizer
         inner = localizer.localize
         calls: list[dict] = []

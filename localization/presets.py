@@ -112,19 +112,22 @@ KITTI_DEPTH_METHOD = "epipolar"
 KITTI_SUBPIXEL_ITERATIONS = 1
 VO_LANDMARKS = 250  # previous-frame features used by visual odometry (on demand) [-]
 #: The integrity monitor indoors, as ``bench/tune_localization.py --indoor`` fits it on the vision
-#: runs of the demo's tuning seeds 1 and 2 (never on seed 0, the one ``sotnav demo`` reports): the
-#: covariance scale by maximum likelihood of the x, y, yaw errors (the 3-DoF mode's; no floor
-#: fitted), half the fewest inliers seen (15) as the fewest of a trusted estimate, no noise on
-#: the vision plugin's predicted pose beyond the last estimate's covariance, no coverage or depth
-#: test (correct estimates there rest on 2 image cells and a depth ratio of 1.15, before the
-#: textureless shelf); no separation test (at the procedure's threshold, 4.9, it fired on no
-#: frame of tuning seed 1's vision run; see the KITTI preset for its cost).
+#: runs of the demo's tuning seeds 100 and 101 (never on seeds 0-19, the ones ``sotnav demo
+#: --seeds 20`` and ``bench/demo_seeds.py`` report): the covariance scale by maximum likelihood
+#: of the x, y, yaw errors (the 3-DoF mode's; no floor fitted; NEES mean 2.81 on the fit's
+#: frames, 3 if honest), half the fewest inliers seen (86) as the fewest of a trusted estimate,
+#: the vision plugin's predicted pose with a heading noise of 0.08° per frame since the last
+#: estimate (and none in position), the coverage and depth tests at the smallest values seen
+#: less the margins (5 cells, a depth ratio of 1.29); no separation test (see the KITTI preset
+#: for its cost).
 INDOOR_INTEGRITY = IntegrityParameters(
-    covariance=CovarianceModel(scale=24.3),
+    covariance=CovarianceModel(scale=3.48),
     max_position_sigma_m=0.10 / 3,
-    min_inliers=7,
+    min_inliers=43,
+    min_occupied_cells=3,
+    min_depth_ratio=1.08,
     prediction_sigma_m=0.0,
-    prediction_sigma_rad=0.0,
+    prediction_sigma_rad=0.0014,
 )
 INDOOR_FIRST_PASS_POINTS = 300  # landmarks of tracking's wide first pass indoors (on demand) [-]
 INDOOR_VISIBLE_POINTS = 600  # predicted-visible map points tracked indoors (on demand) [-]
