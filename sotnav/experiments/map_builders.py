@@ -193,6 +193,8 @@ def builder_name(builder: MapBuilder) -> str:
     for name, kind in MAP_BUILDERS.items():
         if type(builder) is kind:
             return name
+    kinds = ", ".join(f"{kind.__name__}()" for kind in MAP_BUILDERS.values())
     raise ExperimentParameterError(
-        f"map builder {builder!r} is unknown; valid: {sorted(MAP_BUILDERS)}"
+        f"map builder {builder!r} is not a builder object; pass one of {kinds} (by name: "
+        f"MAP_BUILDERS[name]() with a name in {sorted(MAP_BUILDERS)})"
     )

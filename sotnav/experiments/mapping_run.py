@@ -121,8 +121,8 @@ class MapError:
         point_depth_p90_m: 90th percentile of the same [m].
         num_points: Map points [-].
         num_keyframes: Keyframes [-].
-        num_frames: SLAM frames [-].
-        build_s: Wall time of the mapping run (walk, rendering and SLAM) [s].
+        num_frames: Frames the builder used [-].
+        build_s: Wall time of the mapping run (walk, rendering and map building) [s].
         registration_scale: Scale of the similarity that registered a SLAM map onto the
             mapping walk [-] (1: SLAM got the scale right; see
             :mod:`sotnav.experiments.map_registration`); None for a map built at known poses.

@@ -66,7 +66,7 @@ def test_bad_noise_settings_are_refused(field: str, value: float) -> None:
 
 
 def test_an_unknown_builder_is_refused_with_the_valid_names() -> None:
-    with pytest.raises(ExperimentParameterError, match="known_poses"):
+    with pytest.raises(ExperimentParameterError, match=r"KnownPoseMapping\(\), SlamMapping\(\)"):
         MappingRunParameters(builder="slam")  # type: ignore[arg-type]
     assert {builder_name(kind()) for kind in MAP_BUILDERS.values()} == set(MAP_BUILDERS)
 
