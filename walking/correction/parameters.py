@@ -58,9 +58,9 @@ class SettleParameters:
 
     The defaults were chosen on the paper's demo with vision on drift seeds 100–111, never on
     the scored seeds 0–19: the tolerance sits below the 1 cm goal by the controller's belief
-    error at the feet (a few millimetres), and up to four pairs give a pair whose landings
-    slip out of it more tries (1 cm and two pairs: final error 0.47–0.83 cm on seeds 100–109;
-    0.7 cm and four pairs: 0.11–0.60 cm on seeds 100–107, the lower maximum).
+    error at the feet (a few millimetres), and up to four pairs give more tries when a pair's
+    own landings slip a foot out of it again (1 cm and two pairs: final error 0.47–0.83 cm on
+    seeds 100–109; 0.7 cm and four pairs: 0.11–0.60 cm on seeds 100–107, the lower maximum).
 
     Attributes:
         tolerance_m: A foot farther than this from its planned final pose (x-y) after the last
