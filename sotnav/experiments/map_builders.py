@@ -65,12 +65,14 @@ class MapBuilder(Protocol):
     def build(
         self,
         camera_poses: np.ndarray,
+        frames: np.ndarray,
         capture: CapturePair,
         stereo: RectifiedStereo,
         params: SlamParameters,
         progress: Callable[[int], None] | None = None,
     ) -> BuiltMap:
-        """The map from the frames :meth:`frames` picked (``progress`` gets each frame id)."""
+        """The map from ``frames``, the (F,) indices :meth:`frames` picked (``progress`` gets
+        each frame id)."""
 
 
 def _pairs(
@@ -92,15 +94,15 @@ class SlamMapping:
     def build(
         self,
         camera_poses: np.ndarray,
+        frames: np.ndarray,
         capture: CapturePair,
         stereo: RectifiedStereo,
         params: SlamParameters,
         progress: Callable[[int], None] | None = None,
     ) -> BuiltMap:
         """SLAM from the first camera pose, registered onto the walk's camera poses."""
-        frames = self.frames(camera_poses, params)
         result = build_map_by_slam(
-            _pairs(frames, capture), stereo, params, camera_poses[0], progress
+            _pairs(frames, capture), stereo, params, camera_poses[frames[0]], progress
         )
         to_world = fit_similarity(result.poses, camera_poses[result.frame_ids])
         return BuiltMap(
@@ -164,13 +166,13 @@ class KnownPoseMapping:
     def build(
         self,
         camera_poses: np.ndarray,
+        frames: np.ndarray,
         capture: CapturePair,
         stereo: RectifiedStereo,
         params: SlamParameters,
         progress: Callable[[int], None] | None = None,
     ) -> BuiltMap:
         """Triangulate the keyframes at their (noisy) known poses and refine the points."""
-        frames = self.frames(camera_poses, params)
         poses = self.keyframe_poses(camera_poses[frames])
         keyframes = (
             (frame_id, left, right, pose)

@@ -324,15 +324,15 @@ def build_room_map(
         params.max_features, params.keyframe_translation_m, params.local_keyframes
     )
     true_left = poses[:, 0]
-    total = len(params.builder.frames(true_left, slam_params))
+    frames = params.builder.frames(true_left, slam_params)
     done = [0]
 
     def on_frame(_frame_id: int) -> None:
         done[0] += 1
         if progress is not None:
-            progress(done[0], total)
+            progress(done[0], len(frames))
 
-    built = params.builder.build(true_left, capture, imaging.stereo, slam_params, on_frame)
+    built = params.builder.build(true_left, frames, capture, imaging.stereo, slam_params, on_frame)
     prior_map = built.prior_map
     keyframe_error = _positions_error(prior_map.keyframe_poses, true_left[prior_map.keyframe_ids])
     frame_error = _positions_error(built.frame_poses, true_left[built.frame_ids])
